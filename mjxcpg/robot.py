@@ -1,0 +1,80 @@
+"""The NAO model: loading it, and the indices the controller, reward and fall check read.
+
+`load_model` is the one place the MJCF is read. `RobotIndex` turns the names in `constants`
+into the integer addresses (qpos, actuator, site, body) used inside jitted code, resolved once
+per model so no string lookups happen in a hot path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mjxcpg import constants as C
+
+
+class ModelError(RuntimeError):
+    """The model file is missing, unreadable or not the NAO model this package expects."""
+
+
+def load_model(path: str | Path | None = None) -> mujoco.MjModel:
+    """Load the NAO MJCF; a missing or broken file raises ModelError naming the path."""
+    path = Path(path) if path is not None else C.MODEL_XML
+    if not path.is_file():
+        raise ModelError(f"NAO model file not found: {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except Exception as err:  # mujoco raises ValueError with the parser's message
+        raise ModelError(f"could not load NAO model {path}: {err}") from err
+    missing = [j for j in C.JOINTS if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0]
+    if missing:
+        raise ModelError(f"{path} is not the NAO model: joints {missing} are missing")
+    return model
+
+
+def stand_qpos(model: mujoco.MjModel) -> np.ndarray:
+    """qpos of the standing keyframe."""
+    return model.key(C.STAND_KEYFRAME).qpos.copy()
+
+
+def stand_ctrl(model: mujoco.MjModel) -> np.ndarray:
+    """Actuator targets that hold the standing keyframe."""
+    return model.key(C.STAND_KEYFRAME).ctrl.copy()
+
+
+def joint_qpos_adr(model: mujoco.MjModel, joints: tuple[str, ...]) -> np.ndarray:
+    """qpos addresses of the named hinges."""
+    return np.array([model.jnt_qposadr[model.joint(j).id] for j in joints], dtype=np.int32)
+
+
+def actuator_ids(model: mujoco.MjModel, joints: tuple[str, ...]) -> np.ndarray:
+    """Indices of the position actuators driving the named joints (named after them)."""
+    return np.array([model.actuator(j).id for j in joints], dtype=np.int32)
+
+
+@dataclass(frozen=True)
+class RobotIndex:
+    """Integer addresses of everything the rollout reads or writes, for one model."""
+
+    cpg_qpos: np.ndarray  # (12,) qpos addresses of the CPG-driven joints, CPG output order
+    cpg_act: np.ndarray  # (12,) actuator indices of the same joints
+    hip_pitch_qpos: np.ndarray  # (2,) LHipPitch, RHipPitch: the CPG's feedback
+    torso_body: int
+    sole_sites: np.ndarray  # (2,) left, right
+
+    @classmethod
+    def build(cls, model: mujoco.MjModel, cpg_joints: tuple[str, ...]) -> RobotIndex:
+        """Resolve names to addresses once."""
+        return cls(
+            cpg_qpos=joint_qpos_adr(model, cpg_joints),
+            cpg_act=actuator_ids(model, cpg_joints),
+            hip_pitch_qpos=joint_qpos_adr(model, ("LHipPitch", "RHipPitch")),
+            torso_body=model.body(C.TORSO_BODY).id,
+            sole_sites=np.array(
+                [model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id],
+                dtype=np.int32,
+            ),
+        )

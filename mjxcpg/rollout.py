@@ -1,0 +1,249 @@
+"""One CPG-driven walk of one candidate, in MJX (report §II.B, §III.B).
+
+A rollout starts from the `stand` keyframe and runs at most `horizon` control steps of 10 ms:
+CPG step (hip-pitch feedback from the simulated LHipPitch / RHipPitch) → joint position targets →
+physics substeps → fall check. A fallen robot freezes: its state stops changing and its reward is
+final. A simulation whose state turns non-finite keeps its last finite state, is flagged
+`diverged` and counts as a fall, so the reward is always finite.
+
+Entering the gait. The keyframe is NAO's bent-knee stand; the CPG's targets start near
+bias + gain·o, which may be far from it. Jumping there in one step throws the robot over, so for
+the first `ramp_steps` control steps (0.5 s by default, counted in the 600) the targets blend
+smoothly from the stand pose to the CPG's: target = stand + s(t)·(cpg − stand), s the smoothstep
+from 0 to 1. The CPG itself runs from step 0, so the gait is already in phase when the blend ends.
+
+Everything here handles one candidate; `evaluator.py` adds batching (vmap), bucketing and
+sharding in one place. The model is an argument, so a batch of perturbed models vmaps too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+
+from mjxcpg import cpg, reward
+from mjxcpg.robot import RobotIndex, stand_ctrl, stand_qpos
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """Static settings of a walk: sizes are Python ints, so they never become traced."""
+
+    horizon: int = 600  # control steps (6 s), the report's cap
+    control_dt: float = 0.01  # the report's V-REP step
+    ramp_steps: int = 50  # blend from the stand pose into the CPG's targets (see module doc)
+
+    def __post_init__(self):
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be at least 1 control step, got {self.horizon}")
+        if self.ramp_steps < 0:
+            raise ValueError(f"ramp_steps must be >= 0, got {self.ramp_steps}")
+        if not (self.control_dt > 0):
+            raise ValueError(f"control_dt must be positive, got {self.control_dt}")
+
+
+def substeps(model: mujoco.MjModel, cfg: WalkConfig) -> int:
+    """Physics steps per control step; the control step must be a whole number of them."""
+    n = cfg.control_dt / model.opt.timestep
+    if abs(n - round(n)) > 1e-6 or round(n) < 1:
+        raise ValueError(
+            f"control_dt {cfg.control_dt} is not a whole number of physics steps "
+            f"(timestep {model.opt.timestep})"
+        )
+    return int(round(n))
+
+
+@struct.dataclass
+class Controls:
+    """Constant arrays the controller reads, resolved from the model once."""
+
+    stand_ctrl: jax.Array  # (nu,) targets holding the stand pose
+    cpg_act: jax.Array  # (12,) actuator index of each CPG output
+    cpg_low: jax.Array  # (12,) joint limits the targets are clipped to, as NAO's firmware does
+    cpg_high: jax.Array
+    hip_pitch_qpos: jax.Array  # (2,) qpos addresses of LHipPitch, RHipPitch
+    sole_sites: jax.Array  # (2,) site ids of the soles
+
+    @classmethod
+    def build(cls, model: mujoco.MjModel) -> Controls:
+        """Resolve the CPG's joints on this model."""
+        idx = RobotIndex.build(model, cpg.CPG_JOINTS)
+        jnt = model.actuator_trnid[idx.cpg_act, 0]
+        return cls(
+            stand_ctrl=jnp.asarray(stand_ctrl(model), jnp.float32),
+            cpg_act=jnp.asarray(idx.cpg_act),
+            cpg_low=jnp.asarray(model.jnt_range[jnt, 0], jnp.float32),
+            cpg_high=jnp.asarray(model.jnt_range[jnt, 1], jnp.float32),
+            hip_pitch_qpos=jnp.asarray(idx.hip_pitch_qpos),
+            sole_sites=jnp.asarray(idx.sole_sites),
+        )
+
+
+def blend(step, ramp_steps: int):
+    """Smoothstep weight of the CPG's targets at a control step: 0 at step 0, 1 from ramp_steps."""
+    if ramp_steps == 0:
+        return jnp.ones_like(jnp.asarray(step, jnp.float32))
+    s = jnp.clip(jnp.asarray(step, jnp.float32) / ramp_steps, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def control(
+    params: cpg.CPGParams,
+    cpg_state: cpg.CPGState,
+    hip_pitch: jax.Array,
+    step: jax.Array,
+    ctl: Controls,
+    cfg: WalkConfig,
+) -> tuple[cpg.CPGState, jax.Array]:
+    """One control step: advance the CPG, return the full actuator target vector (nu,).
+
+    Shared by both backends: MJX traces it inside the rollout, the native backend calls it
+    jitted and vmapped between `mujoco.batch` steps.
+    """
+    cpg_state, out = cpg.step(cpg_state, params, hip_pitch, cfg.control_dt)
+    target = cpg.joint_targets(params, out)
+    stand = ctl.stand_ctrl[ctl.cpg_act]
+    target = stand + blend(step, cfg.ramp_steps) * (target - stand)
+    target = jnp.clip(target, ctl.cpg_low, ctl.cpg_high)
+    return cpg_state, ctl.stand_ctrl.at[ctl.cpg_act].set(target)
+
+
+@struct.dataclass
+class WalkState:
+    """A walk in progress. `steps` counts control steps taken while alive."""
+
+    data: mjx.Data
+    cpg: cpg.CPGState
+    steps: jax.Array  # int32
+    alive: jax.Array  # bool
+    diverged: jax.Array  # bool
+
+
+@struct.dataclass
+class WalkResult:
+    """What a finished (or frozen) walk scores; fields are scalars per candidate."""
+
+    reward: jax.Array
+    fell: jax.Array
+    diverged: jax.Array
+    steps: jax.Array
+    dx: jax.Array
+    dy: jax.Array
+
+
+FIELDS = ("reward", "fell", "diverged", "steps", "dx", "dy")
+
+
+def stand_data(model: mujoco.MjModel) -> mjx.Data:
+    """MJX data at the stand keyframe, forward-computed."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = stand_qpos(model)
+    d.ctrl[:] = stand_ctrl(model)
+    mujoco.mj_forward(model, d)
+    return mjx.put_data(model, d)
+
+
+def init(data0: mjx.Data) -> WalkState:
+    """A walk at the stand pose, with the CPG at its documented start."""
+    return WalkState(
+        data=data0,
+        cpg=cpg.init_state(),
+        steps=jnp.zeros((), jnp.int32),
+        alive=jnp.ones((), bool),
+        diverged=jnp.zeros((), bool),
+    )
+
+
+def advance(
+    model: mjx.Model,
+    params: cpg.CPGParams,
+    state: WalkState,
+    ctl: Controls,
+    cfg: WalkConfig,
+    n_sub: int,
+) -> WalkState:
+    """One control step of one walk; a walk that is no longer alive does not change."""
+    data = state.data
+    hip = data.qpos[ctl.hip_pitch_qpos]
+    cpg_state, ctrl = control(params, state.cpg, hip, state.steps, ctl, cfg)
+    data = data.replace(ctrl=ctrl)
+
+    def physics(d, _):
+        return mjx.step(model, d), None
+
+    data, _ = jax.lax.scan(physics, data, None, length=n_sub)
+    finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+    take = state.alive & finite
+    keep = lambda new, old: jnp.where(take, new, old)  # noqa: E731
+    fallen = reward.is_fallen(data.qpos[0:3], data.qpos[3:7])
+    return WalkState(
+        data=jax.tree.map(keep, data, state.data),
+        cpg=jax.tree.map(keep, cpg_state, state.cpg),
+        steps=state.steps + take.astype(jnp.int32),
+        alive=take & ~fallen,
+        diverged=state.diverged | (state.alive & ~finite),
+    )
+
+
+def run(
+    model: mjx.Model,
+    params: cpg.CPGParams,
+    state: WalkState,
+    ctl: Controls,
+    cfg: WalkConfig,
+    n_sub: int,
+    n_steps: int,
+) -> WalkState:
+    """`n_steps` control steps of one walk (a chunk of the horizon)."""
+
+    def body(s, _):
+        return advance(model, params, s, ctl, cfg, n_sub), None
+
+    state, _ = jax.lax.scan(body, state, None, length=n_steps)
+    return state
+
+
+def score(model: mjx.Model, state: WalkState, xy0: jax.Array, ctl: Controls) -> WalkResult:
+    """The report's reward of a walk as it stands now (final once it is frozen or done)."""
+    # mjx.step leaves site positions of the state before its last substep; recompute them.
+    data = mjx.kinematics(model, state.data)
+    xy = jnp.mean(data.site_xpos[ctl.sole_sites, :2], axis=0)
+    dx, dy = xy[0] - xy0[0], xy[1] - xy0[1]
+    fell = ~state.alive
+    return WalkResult(
+        reward=reward.reward(dx, dy, fell.astype(jnp.float32)),
+        fell=fell,
+        diverged=state.diverged,
+        steps=state.steps,
+        dx=dx,
+        dy=dy,
+    )
+
+
+def start_xy(model: mujoco.MjModel) -> np.ndarray:
+    """Feet midpoint (x, y) at the stand keyframe: x_0, y_0 of the reward."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = stand_qpos(model)
+    mujoco.mj_kinematics(model, d)
+    idx = RobotIndex.build(model, cpg.CPG_JOINTS)
+    return d.site_xpos[idx.sole_sites, :2].mean(axis=0)
+
+
+def rollout(
+    model: mjx.Model,
+    params: cpg.CPGParams,
+    data0: mjx.Data,
+    xy0: jax.Array,
+    ctl: Controls,
+    cfg: WalkConfig,
+    n_sub: int,
+) -> WalkResult:
+    """A whole walk of one candidate, in one scan (the reference the chunked evaluator matches)."""
+    state = run(model, params, init(data0), ctl, cfg, n_sub, cfg.horizon)
+    return score(model, state, xy0, ctl)

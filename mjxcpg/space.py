@@ -1,0 +1,247 @@
+"""The search space: the report's 10 CPG parameters (§II.A) in physical units and the unit cube.
+
+Every optimizer sees [0, 1]^dim; only this module knows physical units. The ten searched
+parameters are the report's six gains and four biases; their default ranges are those of the
+public re-implementation of Cristiano et al.'s network (DESIGN.md, parameter table). k_f and the
+hip-pitch feedback gain k (report eq. 5) are fixed by default and can be opened as extra
+dimensions, always appended in the order of `CONSTANTS` (kf, then k).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from mjxcpg.cpg import DEFAULT_KF, N_BIAS, N_GAIN, CPGParams
+
+# Decided by measurement in the evaluator work; 0 (no feedback) until then.
+DEFAULT_K = 0.0
+
+# Values within this fraction of a range outside it are float rounding (a float32 copy of 0.01
+# is below 0.01): accepted and clipped rather than rejected.
+_RANGE_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Param:
+    """One scalar parameter: its name, default search range [low, high] and what it drives."""
+
+    name: str
+    low: float
+    high: float
+    doc: str
+
+
+# The report's 10 searched parameters; order fixes the layout of x and of CPGParams.gain / .bias.
+SEARCHED = (
+    Param("GAIN1", 0.01, 1.0, "hip pitch gain"),
+    Param("GAIN2", 0.01, 1.0, "ankle pitch gain"),
+    Param("GAIN3", 0.01, 1.0, "knee pitch gain"),
+    Param("GAIN4", 0.01, 1.0, "hip roll gain"),
+    Param("GAIN5", 0.01, 1.0, "ankle roll gain"),
+    Param("GAIN6", 0.01, 1.0, "shoulder pitch gain"),
+    Param("BIAS1", -0.6, 0.0, "hip pitch bias (rad)"),
+    Param("BIAS2", 0.0, 0.5, "knee pitch bias (rad)"),
+    Param("BIAS3", -0.5, 0.0, "ankle pitch bias (rad)"),
+    Param("BIAS4", 0.0, 1.0, "shoulder pitch bias (rad)"),
+)
+
+# Controller constants, fixed unless opened; ranges apply when opened.
+CONSTANTS = (
+    Param("kf", 0.2, 1.0, "CPG frequency factor k_f (τ = 0.28·k_f); fixed at 0.462 in the report"),
+    Param("k", -2.5, 2.5, "hip-pitch feedback gain (eq. 5); public re-implementations searched it"),
+)
+CONSTANT_DEFAULTS = {"kf": DEFAULT_KF, "k": DEFAULT_K}
+
+_BY_NAME = {p.name: p for p in SEARCHED + CONSTANTS}
+_N_GAIN_BIAS = N_GAIN + N_BIAS
+assert [p.name for p in SEARCHED[:N_GAIN]] == [f"GAIN{i + 1}" for i in range(N_GAIN)]
+assert [p.name for p in SEARCHED[N_GAIN:]] == [f"BIAS{i + 1}" for i in range(N_BIAS)]
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """The searched parameters (the report's 10, then any opened constants) and fixed values."""
+
+    params: tuple[Param, ...]
+    fixed: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        names = [p.name for p in self.params]
+        if names[:_N_GAIN_BIAS] != [p.name for p in SEARCHED]:
+            raise ValueError(f"the first {_N_GAIN_BIAS} parameters must be {_names(SEARCHED)}")
+        opened = names[_N_GAIN_BIAS:]
+        if opened != [c.name for c in CONSTANTS if c.name in opened]:
+            raise ValueError(f"opened constants {opened} must be a subset of kf, k in that order")
+        if sorted(opened + list(self.fixed)) != sorted(CONSTANT_DEFAULTS):
+            raise ValueError(
+                f"each of kf, k must be either opened or fixed: opened {opened}, "
+                f"fixed {sorted(self.fixed)}"
+            )
+        for p in self.params:
+            if not (np.isfinite(p.low) and np.isfinite(p.high) and p.low < p.high):
+                raise ValueError(f"{p.name}: range [{p.low}, {p.high}] is not a finite low < high")
+        kf_low = self.fixed["kf"] if "kf" in self.fixed else self.low[names.index("kf")]
+        if not kf_low > 0:
+            raise ValueError(f"kf must be > 0 (τ = 0.28·kf), got {kf_low}")
+
+    @classmethod
+    def default(cls, open: Iterable[str] = ()) -> SearchSpace:
+        """The report's space; `open` may name "kf" and/or "k" to search them too."""
+        return cls.from_config({"open": open})
+
+    @classmethod
+    def from_config(cls, config: Mapping) -> SearchSpace:
+        """A space from {"open": [...], "ranges": {name: [low, high]}, "fixed": {name: value}}."""
+        unknown = set(config) - {"open", "ranges", "fixed"}
+        if unknown:
+            raise ValueError(f"unknown search-space keys {sorted(unknown)}")
+        opened = config.get("open", ())
+        opened = [opened] if isinstance(opened, str) else list(opened)  # open="kf" means ("kf",)
+        bad = [n for n in opened if n not in CONSTANT_DEFAULTS]
+        if bad or len(set(opened)) != len(opened):
+            raise ValueError(f"open must name distinct constants among kf, k; got {opened}")
+        constants = [c for c in CONSTANTS if c.name in opened]
+        ranges = dict(config.get("ranges", {}))
+        for name in ranges:
+            if name not in _BY_NAME:
+                raise ValueError(f"ranges: unknown parameter {name!r}; known: {list(_BY_NAME)}")
+            if name in CONSTANT_DEFAULTS and name not in opened:
+                raise ValueError(f"ranges: {name} has a range but is not opened")
+        params = []
+        for p in SEARCHED + tuple(constants):
+            if p.name in ranges:
+                low, high = (float(v) for v in ranges[p.name])
+                p = dataclasses.replace(p, low=low, high=high)
+            params.append(p)
+        fixed_cfg = dict(config.get("fixed", {}))
+        for name in fixed_cfg:
+            if name not in CONSTANT_DEFAULTS or name in opened:
+                raise ValueError(f"fixed: {name!r} is not a fixed constant (kf, k not opened)")
+        fixed = {
+            n: float(fixed_cfg.get(n, v)) for n, v in CONSTANT_DEFAULTS.items() if n not in opened
+        }
+        for name, value in fixed.items():
+            if not np.isfinite(value):
+                raise ValueError(f"fixed: {name} = {value} is not finite")
+        return cls(params=tuple(params), fixed=fixed)
+
+    def to_dict(self) -> dict:
+        """The resolved config, for saving next to results; from_config(to_dict()) == self."""
+        return {
+            "open": list(self.names[_N_GAIN_BIAS:]),
+            "ranges": {p.name: [p.low, p.high] for p in self.params},
+            "fixed": dict(self.fixed),
+        }
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the dimensions, in the order of x's last axis."""
+        return tuple(p.name for p in self.params)
+
+    @property
+    def low(self) -> np.ndarray:
+        """Lower bounds (dim,)."""
+        return np.array([p.low for p in self.params])
+
+    @property
+    def high(self) -> np.ndarray:
+        """Upper bounds (dim,)."""
+        return np.array([p.high for p in self.params])
+
+    @property
+    def dim(self) -> int:
+        """Number of searched dimensions."""
+        return len(self.params)
+
+    def validate(self, x, clip: bool = False) -> np.ndarray:
+        """x (d,) or (N, d) as float64, or ValueError naming the row and parameter at fault."""
+        return _check(x, self.names, self.low, self.high, clip)
+
+    def from_unit(self, u) -> np.ndarray:
+        """Physical parameters from unit-cube points u (d,) or (N, d)."""
+        u = _check(u, self.names, np.zeros(self.dim), np.ones(self.dim), False, what="unit ")
+        # Clip so rounding in low + u·(high − low) never lands outside [low, high].
+        return np.clip(self.low + u * (self.high - self.low), self.low, self.high)
+
+    def to_unit(self, x) -> np.ndarray:
+        """Unit-cube points from physical parameters x (d,) or (N, d)."""
+        x = self.validate(x)
+        return np.clip((x - self.low) / (self.high - self.low), 0.0, 1.0)
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """n points (n, d) in physical units, uniform over the box."""
+        return self.from_unit(rng.uniform(size=(n, self.dim)))
+
+    def cpg_params(self, x, check: bool = True) -> CPGParams:
+        """CPGParams from x (d,) or (N, d) (batch leading), filling the fixed constants."""
+        # check=False skips validation, so x may be a tracer (inside jit or vmap).
+        x = jnp.asarray(self.validate(x) if check else x, jnp.float32)
+        batch = x.shape[:-1]
+        names = self.names
+
+        def constant(name: str):
+            if name in self.fixed:
+                return jnp.full(batch, self.fixed[name], jnp.float32)
+            return x[..., names.index(name)]
+
+        return CPGParams(
+            gain=x[..., :N_GAIN],
+            bias=x[..., N_GAIN:_N_GAIN_BIAS],
+            kf=constant("kf"),
+            k=constant("k"),
+        )
+
+    def parse(self, text: str) -> np.ndarray:
+        """x (d,) from "0.5,0.5,...,-0.1" (commas or spaces), validated."""
+        fields = text.replace("\u2212", "-").replace(",", " ").split()
+        if len(fields) != self.dim:
+            raise ValueError(
+                f"expected {self.dim} values ({', '.join(self.names)}), got {len(fields)}"
+            )
+        try:
+            x = np.array([float(f) for f in fields])
+        except ValueError as e:
+            raise ValueError(f"cannot parse parameters {text!r}: {e}") from None
+        return self.validate(x)
+
+
+def parse_params(text: str, space: SearchSpace | None = None) -> np.ndarray:
+    """x (d,) parsed from comma- or space-separated text, for the default space unless given."""
+    return (space or SearchSpace.default()).parse(text)
+
+
+def _names(params: Iterable[Param]) -> str:
+    """Comma-separated parameter names."""
+    return ", ".join(p.name for p in params)
+
+
+def _check(x, names, low, high, clip: bool, what: str = "") -> np.ndarray:
+    """Shared checks for validate and from_unit: shape, finiteness, then bounds."""
+    dim = len(names)
+    try:
+        a = np.array(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{what}parameters must be numeric: {e}") from None
+    if a.ndim not in (1, 2) or a.shape[-1] != dim:
+        raise ValueError(
+            f"{what}parameters must have shape ({dim},) or (N, {dim}) for "
+            f"({', '.join(names)}); got {a.shape}"
+        )
+    rows = a.reshape(-1, dim)
+    bad = np.argwhere(~np.isfinite(rows))
+    if len(bad):
+        r, c = bad[0]
+        raise ValueError(f"row {r}: {what}{names[c]} = {rows[r, c]} is not finite")
+    tol = _RANGE_TOL * (high - low)
+    outside = (rows < low - tol) | (rows > high + tol)
+    if outside.any() and not clip:
+        r, c = np.argwhere(outside)[0]
+        raise ValueError(
+            f"row {r}: {what}{names[c]} = {rows[r, c]} is outside [{low[c]}, {high[c]}]"
+        )
+    return np.clip(a, low, high)
