@@ -51,6 +51,22 @@ _BAD_WARNINGS = np.array([
 
 
 @dataclass
+class Trace:
+    """One walk step by step: qpos (T+1, nq) from the stand pose, CPG targets (T, 12)."""
+
+    params: np.ndarray
+    qpos: np.ndarray
+    targets: np.ndarray
+    control_dt: float
+    result: dict
+
+    @property
+    def time(self) -> np.ndarray:
+        """Time of each qpos row, seconds."""
+        return np.arange(len(self.qpos)) * self.control_dt
+
+
+@dataclass
 class Results:
     """Per-candidate results, NumPy arrays of shape (N,)."""
 
@@ -149,6 +165,27 @@ class Evaluator:
                 self._walk_native(x[rows], rows, out)
         return out
 
+    def trace(self, params: np.ndarray) -> Trace:
+        """One walk with its trajectory (for plots, gait checks, rendering and export)."""
+        x = self.space.validate(np.asarray(params, np.float64).reshape(1, -1))
+        out = Results.empty(1)
+        frames: list = []
+        if self.backend == "mjx":
+            qpos, target = self._trace_mjx(x)
+            self._walk_mjx(x, np.arange(1), out)
+        else:
+            self._walk_native(x, np.arange(1), out, record=frames)
+            qpos = np.stack([f[0][0] for f in frames])
+            target = np.stack([f[1][0] for f in frames])
+        qpos0 = self.model.key(C.STAND_KEYFRAME).qpos[None]
+        return Trace(
+            params=x[0],
+            qpos=np.concatenate([qpos0, qpos[: out.steps[0]]]),
+            targets=target[: out.steps[0]],
+            control_dt=self.cfg.control_dt,
+            result={f: v[0].item() for f, v in out.as_dict().items()},
+        )
+
     # -------------------------------------------------------------------- MJX
     def _setup_mjx(self):
         ndev = jax.device_count()
@@ -176,6 +213,16 @@ class Evaluator:
                 jax.vmap(lambda p, s: rollout.run(mx, p, s, ctl, cfg, n_sub, n_steps))
             )
         return self._runs[n_steps]
+
+    def _trace_mjx(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not hasattr(self, "_trajectory"):
+            mx, ctl, cfg, n_sub, data0 = self._mx, self.ctl, self.cfg, self.n_sub, self._data0
+            self._trajectory = jax.jit(
+                lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub)
+            )
+        params = jax.tree.map(lambda a: np.asarray(a)[0], self.space.cpg_params(x))
+        qpos, target = self._trajectory(params)
+        return np.asarray(qpos), np.asarray(target)
 
     def _shard(self, tree):
         return jax.device_put(tree, self._sharding)
@@ -206,7 +253,10 @@ class Evaluator:
             state = self._shard(jax.tree.map(lambda a: np.asarray(a)[sel], state))
 
     # ----------------------------------------------------------------- native
-    def _walk_native(self, x: np.ndarray, rows: np.ndarray, out: Results) -> None:
+    def _walk_native(
+        self, x: np.ndarray, rows: np.ndarray, out: Results, record: list | None = None
+    ) -> None:
+        """Walk x on MuJoCo C; with `record`, append (qpos (n, nq), targets (n, 12)) per step."""
         n = len(x)
         b = bucket_size(n, self.buckets)  # the CPG program is compiled per bucket, like MJX's
         pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
@@ -245,6 +295,8 @@ class Evaluator:
                 diverged[ids[~ok]] = True
                 bad = now_bad.copy()
             steps[ids[ok]] += 1
+            if record is not None:
+                record.append((qpos.copy(), np.asarray(target)[:n][:, self.ctl.cpg_act]))
             fallen = reward.is_fallen(qpos[ids, 0:3], qpos[ids, 3:7])
             alive[ids] = ok & ~fallen
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)

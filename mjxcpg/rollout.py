@@ -247,3 +247,21 @@ def rollout(
     """A whole walk of one candidate, in one scan (the reference the chunked evaluator matches)."""
     state = run(model, params, init(data0), ctl, cfg, n_sub, cfg.horizon)
     return score(model, state, xy0, ctl)
+
+
+def trajectory(
+    model: mjx.Model,
+    params: cpg.CPGParams,
+    data0: mjx.Data,
+    ctl: Controls,
+    cfg: WalkConfig,
+    n_sub: int,
+) -> tuple[jax.Array, jax.Array]:
+    """qpos (horizon, nq) after each control step and the CPG targets (horizon, 12) sent."""
+
+    def body(s, _):
+        s = advance(model, params, s, ctl, cfg, n_sub)
+        return s, (s.data.qpos, s.data.ctrl[ctl.cpg_act])
+
+    _, (qpos, target) = jax.lax.scan(body, init(data0), None, length=cfg.horizon)
+    return qpos, target

@@ -90,13 +90,14 @@
     <light pos="0 -1 2" dir="0 0.5 -1" directional="true"/>
     <geom name="floor" type="plane" size="5 5 0.05" material="grid" contype="0" conaffinity="1"
           condim="3" friction="1.0 0.005 0.0001"/>
+    <!-- follows the robot's centre of mass from the front left, for renders of a walk -->
+    <camera name="track" mode="trackcom" pos="0.7 -0.8 0.4" xyaxes="0.776 0.631 0 -0.108 0.134 0.985"/>
     <body name="torso" pos="0 0 0.33">
       <freejoint name="root"/>
       <inertial pos="-0.00413 0 0.04342" mass="1.04956" diaginertia="0.00308 0.00288 0.00159"/>
       <geom class="visual" type="box" size="0.045 0.06 0.075" pos="-0.005 0 0.045"/>
       <geom class="visual" type="box" size="0.04 0.07 0.02" pos="-0.005 0 -0.055" rgba="0.3 0.3 0.3 1"/>
       <site name="imu" pos="-0.008 0.006 0.029" size="0.005"/>
-      <camera name="track" mode="trackcom" pos="0.25 -1.1 0.25" xyaxes="1 0.2 0 0 0.1 1"/>
       <body name="neck" pos="0 0 0.1265">
         <inertial pos="0 0 -0.02742" mass="0.07842" diaginertia="2.94075e-05 2.94075e-05 1.1763e-05"/>
         <joint name="HeadYaw" class="head" axis="0 0 1" range="-2.08567 2.08567"/>

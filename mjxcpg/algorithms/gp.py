@@ -1,0 +1,254 @@
+"""Exact GP surrogate for BO on the unit cube, built with GPJax 1.0 (Rasmussen & Williams, 2006).
+
+Model: Matérn-5/2 kernel with one lengthscale per dimension (ARD), constant mean, Gaussian
+noise, on standardised rewards. The model is a GPJax `ConjugateModel` (`Prior * Gaussian`) whose
+hyperparameters are `LogBounded`: a sigmoid on the log scale keeps every lengthscale in
+[0.01, 10], the signal variance in [0.05, 20] and the noise variance in [1e-6, 1] (standardised
+units; the floor keeps the Cholesky factor of a 1200-point Gram matrix well conditioned in
+float64). They are fitted by maximum marginal likelihood with `gpx.fit` (optax Adam),
+warm-started from the previous fit.
+
+Speed. GPJax's own `conjugate_mll` differentiates through the Cholesky factorisation, which on
+this 2-core CPU costs ~0.4 s per gradient at n = 1200 (a 200-step fit took ~75 s). The objective
+handed to `gpx.fit` here is the same log marginal likelihood (a test holds it equal to
+`gpx.objectives.conjugate_mll`), with the gradient with respect to the Gram matrix written out,
+dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r, so one factorisation and one inverse per step
+(~0.1 s) replace the reverse-mode Cholesky. Prediction uses the same explicit K^-1 so the
+acquisition's variance term is one matrix product per step.
+
+float64, locally. The GP needs float64 (Gram matrices with a 1e-6 noise floor have condition
+numbers ~1e10), while the MJX rollouts in the same process must stay float32. jax 0.9.2 has a
+thread-local context manager, `jax.enable_x64(True)` (`jax.experimental.enable_x64` was removed
+in 0.9.0); x64 is part of the jit cache key, so GP functions compiled inside the context are
+float64 and everything outside keeps the float32 default. All GP work in `bo.py` runs inside
+`with jax.enable_x64(True):` and hands numpy arrays back; `jax_enable_x64` is never set
+globally.
+
+Fixed shapes. n grows every batch; recompiling per batch would cost more than the fit. The data
+are padded to a bucket (n rounded up to a multiple of `bucket`, 256 by default) with a 0/1 row
+mask. A padded row's kernel row and column are zeroed and its diagonal set to 1 with a zero
+residual, so it adds exactly nothing to the log likelihood (its log 2pi term is not counted)
+nor to any prediction; the code compiles once per bucket, not once per batch.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import equinox as eqx
+import gpjax as gpx
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+import optax
+from flax import struct
+from gpjax.parameters import val
+from jaxtyping import Array, Float
+from paramax import AbstractUnwrappable
+
+LENGTHSCALE_BOUNDS = (0.01, 10.0)
+VARIANCE_BOUNDS = (0.05, 20.0)
+NOISE_BOUNDS = (1e-6, 1.0)  # noise *variance*, in standardised reward units
+
+
+class LogBounded(AbstractUnwrappable):
+    """A positive parameter kept in [low, high] by a sigmoid on the log scale."""
+
+    _unconstrained: jax.Array
+    low: float = eqx.field(static=True)
+    high: float = eqx.field(static=True)
+
+    def __init__(self, value, *, low: float, high: float):
+        lo, hi = math.log(low), math.log(high)
+        t = (jnp.log(jnp.asarray(value)) - lo) / (hi - lo)
+        t = jnp.clip(t, 1e-6, 1.0 - 1e-6)
+        self._unconstrained = jnp.log(t) - jnp.log1p(-t)
+        self.low, self.high = low, high
+
+    def unwrap(self):
+        lo, hi = math.log(self.low), math.log(self.high)
+        return jnp.exp(lo + (hi - lo) * jax.nn.sigmoid(self._unconstrained))
+
+
+@struct.dataclass
+class Hypers:
+    """GP hyperparameters in standardised units (noise is a variance)."""
+
+    lengthscale: Float[Array, " d"]
+    variance: Float[Array, ""]
+    noise: Float[Array, ""]
+    mean: Float[Array, ""]
+
+    @classmethod
+    def default(cls, dim: int) -> Hypers:
+        """A neutral start: lengthscale sqrt(d)/4 (unit-cube distances grow like sqrt(d))."""
+        return cls(
+            lengthscale=np.full(dim, math.sqrt(dim) / 4.0),
+            variance=np.asarray(1.0),
+            noise=np.asarray(1e-2),
+            mean=np.asarray(0.0),
+        )
+
+
+def build_model(h: Hypers) -> gpx.gps.ConjugateModel:
+    """The GPJax model `Prior(Matern52 ARD, Constant) * Gaussian` with bounded parameters."""
+    kernel = gpx.kernels.Matern52(
+        lengthscale=LogBounded(h.lengthscale, low=LENGTHSCALE_BOUNDS[0], high=LENGTHSCALE_BOUNDS[1]),
+        variance=LogBounded(h.variance, low=VARIANCE_BOUNDS[0], high=VARIANCE_BOUNDS[1]),
+    )
+    prior = gpx.gps.Prior(kernel=kernel, mean_function=gpx.mean_functions.Constant(h.mean))
+    likelihood = gpx.likelihoods.Gaussian(obs_stddev=1.0)
+    stddev = LogBounded(
+        jnp.sqrt(h.noise), low=math.sqrt(NOISE_BOUNDS[0]), high=math.sqrt(NOISE_BOUNDS[1])
+    )
+    # Gaussian() wraps any value in NonNegativeReal; swap in the bounded parameter instead.
+    likelihood = eqx.tree_at(lambda lik: lik.obs_stddev, likelihood, stddev)
+    return prior * likelihood
+
+
+def hypers_of(model: gpx.gps.ConjugateModel) -> Hypers:
+    """The constrained hyperparameter values of a model from `build_model`."""
+    kernel = model.prior.kernel
+    return Hypers(
+        lengthscale=val(kernel.lengthscale),
+        variance=val(kernel.variance),
+        noise=jnp.square(val(model.likelihood.obs_stddev)),
+        mean=jnp.squeeze(val(model.prior.mean_function.constant)),
+    )
+
+
+def matern52(
+    X1: Float[Array, "n d"], X2: Float[Array, "m d"], lengthscale, variance
+) -> Float[Array, "n m"]:
+    """The Matérn-5/2 ARD cross-covariance, vectorised (equals gpx.kernels.Matern52)."""
+    Z1, Z2 = X1 / lengthscale, X2 / lengthscale
+    d2 = jnp.sum(Z1 * Z1, -1)[:, None] + jnp.sum(Z2 * Z2, -1)[None, :] - 2.0 * Z1 @ Z2.T
+    r = jnp.sqrt(5.0 * jnp.maximum(d2, 1e-36))
+    return variance * (1.0 + r + r * r / 3.0) * jnp.exp(-r)
+
+
+@jax.custom_vjp
+def _gaussian_nll(K: Float[Array, "n n"], r: Float[Array, " n"]) -> Float[Array, ""]:
+    """0.5 r^T K^-1 r + 0.5 log|K|, with a hand-written gradient (no reverse-mode Cholesky)."""
+    L = jnp.linalg.cholesky(K)
+    a = jsl.cho_solve((L, True), r)
+    return 0.5 * r @ a + jnp.sum(jnp.log(jnp.diagonal(L)))
+
+
+def _gaussian_nll_fwd(K, r):
+    L = jnp.linalg.cholesky(K)
+    a = jsl.cho_solve((L, True), r)
+    return 0.5 * r @ a + jnp.sum(jnp.log(jnp.diagonal(L))), (L, a)
+
+
+def _gaussian_nll_bwd(res, g):
+    L, a = res
+    K_inv = jsl.cho_solve((L, True), jnp.eye(L.shape[0], dtype=L.dtype))
+    return 0.5 * g * (K_inv - jnp.outer(a, a)), g * a
+
+
+_gaussian_nll.defvjp(_gaussian_nll_fwd, _gaussian_nll_bwd)
+
+
+def _masked_gram(h: Hypers, X, mask):
+    """K + noise*I on the real rows; identity on padded rows, zero between real and padded."""
+    K = matern52(X, X, h.lengthscale, h.variance) * (mask[:, None] * mask[None, :])
+    return K + jnp.diag(mask * h.noise + (1.0 - mask))
+
+
+def masked_nll(model: gpx.gps.ConjugateModel, data: gpx.Dataset, mask) -> Float[Array, ""]:
+    """Negative log marginal likelihood of the real (mask = 1) rows of padded data."""
+    h = hypers_of(model)
+    K = _masked_gram(h, data.X, mask)
+    r = (data.y[:, 0] - h.mean) * mask
+    return _gaussian_nll(K, r) + 0.5 * jnp.sum(mask) * math.log(2.0 * math.pi)
+
+
+def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(y - mean) / std over the real rows (pads set to 0), with the mean and std used."""
+    n = jnp.maximum(jnp.sum(mask), 1.0)
+    mu = jnp.sum(y * mask) / n
+    sd = jnp.sqrt(jnp.sum(jnp.square(y - mu) * mask) / n)
+    sd = jnp.where(sd > 1e-12, sd, 1.0)
+    return (y - mu) / sd * mask, mu, sd
+
+
+@partial(jax.jit, static_argnames=("num_iters",))
+def fit(
+    h0: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask, num_iters: int, lr
+) -> tuple[Hypers, jax.Array]:
+    """Maximum-marginal-likelihood hyperparameters by `gpx.fit` (Adam), from `h0`; and the NLL.
+
+    If the fit ends on a non-finite likelihood (it should not), the start `h0` is kept.
+    """
+    h0 = jax.tree.map(jnp.asarray, h0)
+    model = build_model(h0)
+    data = gpx.Dataset(X=X, y=y_std[:, None])
+    model, _ = gpx.fit(
+        model=model,
+        objective=lambda m, d: masked_nll(m, d, mask),
+        train_data=data,
+        optim=optax.adam(lr),
+        num_iters=num_iters,
+        verbose=False,
+    )
+    nll = masked_nll(model, data, mask)
+    nll0 = masked_nll(build_model(h0), data, mask)
+    h = hypers_of(model)
+    ok = jnp.isfinite(nll) & (nll <= nll0) & jnp.all(jnp.isfinite(h.lengthscale))
+    h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, hypers_of(build_model(h0)))
+    return h, jnp.where(ok, nll, nll0)
+
+
+@struct.dataclass
+class Posterior:
+    """The GP conditioned on padded data: everything prediction needs, as a PyTree."""
+
+    X: Float[Array, "N d"]
+    mask: Float[Array, " N"]
+    hypers: Hypers
+    alpha: Float[Array, " N"]  # K^-1 (y - mean), zero on padded rows
+    K_inv: Float[Array, "N N"]  # zero on padded rows and columns
+
+
+@jax.jit
+def condition(h: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask) -> Posterior:
+    """Factor the masked Gram matrix once; cache K^-1 and the representer weights."""
+    h = jax.tree.map(jnp.asarray, h)
+    K = _masked_gram(h, X, mask)
+    L = jnp.linalg.cholesky(K)
+    K_inv = jsl.cho_solve((L, True), jnp.eye(K.shape[0], dtype=K.dtype))
+    K_inv = 0.5 * (K_inv + K_inv.T) * (mask[:, None] * mask[None, :])
+    alpha = K_inv @ ((y_std - h.mean) * mask)
+    return Posterior(X=X, mask=mask, hypers=h, alpha=alpha, K_inv=K_inv)
+
+
+def cross_cov(post: Posterior, Xs: Float[Array, "m d"]) -> Float[Array, "m N"]:
+    """k(Xs, X) with padded columns zeroed."""
+    h = post.hypers
+    return matern52(Xs, post.X, h.lengthscale, h.variance) * post.mask[None, :]
+
+
+def predict(post: Posterior, Xs: Float[Array, "m d"]) -> tuple[jax.Array, jax.Array]:
+    """Posterior mean and latent variance (no noise) at Xs, standardised units."""
+    Ks = cross_cov(post, Xs)
+    mu = post.hypers.mean + Ks @ post.alpha
+    var = post.hypers.variance - jnp.sum(Ks * (Ks @ post.K_inv), -1)
+    return mu, jnp.maximum(var, 0.0)
+
+
+def bucket_size(n: int, bucket: int) -> int:
+    """n rounded up to a multiple of `bucket` (the padded size the GP code is compiled for)."""
+    return max(bucket, -(-n // bucket) * bucket)
+
+
+def pad(X: np.ndarray, y: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """X, y padded with zero rows to `size`, and the 0/1 mask of real rows."""
+    n = len(y)
+    Xp = np.zeros((size, X.shape[1]))
+    yp = np.zeros(size)
+    mask = np.zeros(size)
+    Xp[:n], yp[:n], mask[:n] = X, y, 1.0
+    return Xp, yp, mask

@@ -1,0 +1,160 @@
+"""The `mjxcpg` command line.
+
+Start-up order matters: XLA reads its device count and MuJoCo its GL backend when first
+imported, so `main` sets both before importing anything that imports JAX or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+
+def _startup() -> None:
+    from mjxcpg.devices import use_cpu_cores
+
+    use_cpu_cores()
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "osmesa")
+    os.environ.setdefault(
+        "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
+    )
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+
+
+def _walk_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    p.add_argument("--horizon", type=int, default=600, help="control steps of 10 ms (600 = 6 s)")
+    p.add_argument("--model", type=Path, default=None, help="an MJCF to use instead of NAO's")
+
+
+def _evaluator(args, space=None):
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.robot import load_model
+    from mjxcpg.rollout import WalkConfig
+    from mjxcpg.space import SearchSpace
+
+    return Evaluator(
+        space=space or SearchSpace.default(),
+        backend=args.backend,
+        cfg=WalkConfig(horizon=args.horizon),
+        model=load_model(args.model),
+    )
+
+
+def cmd_render_model(args) -> int:
+    from mjxcpg.render import RenderError, render_model
+
+    try:
+        out = render_model(args.out, size=(args.width, args.height))
+    except RenderError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from mjxcpg import gait
+    from mjxcpg.space import SearchSpace
+
+    space = SearchSpace.default()
+    try:
+        x = space.parse(args.params)
+        space.validate(x[None])
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    ev = _evaluator(args, space)
+    trace = ev.trace(x)
+    res = dict(trace.result)
+    res["gait"] = gait.analyse(ev.model, trace.qpos).as_dict()
+    res["params"] = dict(zip(space.names, map(float, x), strict=True))
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(
+            f"reward {res['reward']:+.4f}  fell {res['fell']}  steps {res['steps']}  "
+            f"dx {res['dx']:+.4f} m  dy {res['dy']:+.4f} m"
+            + ("  (diverged)" if res["diverged"] else "")
+        )
+        g = res["gait"]
+        print(
+            f"gait: lifts L/R {g['lifts'][0]}/{g['lifts'][1]}, alternating {g['alternating']}, "
+            f"slip {max(g['slip']):.3f} m, walking {g['walking']}"
+        )
+    if args.render:
+        from mjxcpg.render import RenderError, render_walk
+
+        try:
+            out = render_walk(ev.model, trace.qpos, args.render, control_dt=trace.control_dt)
+        except RenderError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from mjxcpg.sweep import run_sweep
+
+    return run_sweep(args)
+
+
+def cmd_bench(args) -> int:
+    from mjxcpg.bench import run_bench
+
+    return run_bench(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for the tests)."""
+    p = argparse.ArgumentParser(prog="mjxcpg", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("render-model", help="render NAO standing to a PNG")
+    r.add_argument("out", type=Path)
+    r.add_argument("--width", type=int, default=640)
+    r.add_argument("--height", type=int, default=480)
+    r.set_defaults(func=cmd_render_model)
+
+    e = sub.add_parser("evaluate", help="walk one parameter set and print its reward")
+    e.add_argument(
+        "--params",
+        required=True,
+        help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units",
+    )
+    _walk_options(e)
+    e.add_argument("--json", action="store_true", help="print the result as JSON")
+    e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")
+    e.set_defaults(func=cmd_evaluate)
+
+    s = sub.add_parser("sweep", help="uniform random parameter sets: reward distribution")
+    s.add_argument("-n", type=int, default=1200)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", type=Path, default=Path("runs/sweep"))
+    s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
+    _walk_options(s)
+    s.set_defaults(func=cmd_sweep)
+
+    b = sub.add_parser("bench", help="rollouts per second, MJX and native")
+    b.add_argument("--sizes", default="1,30,300,1200")
+    b.add_argument("--repeats", type=int, default=3)
+    b.add_argument("--out", type=Path, default=Path("runs/bench.json"))
+    b.add_argument("--backends", default="mjx,native")
+    b.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `mjxcpg` console script."""
+    _startup()
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,38 @@
+"""Shared fixtures. Environment first: these must be set before JAX or MuJoCo initialise."""
+
+import os
+from pathlib import Path
+
+# Two XLA host devices, as the CLI sets up on a 2-core machine, so sharding is exercised.
+os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
+# Compiled MJX programs persist between test runs, outside the repository.
+os.environ.setdefault(
+    "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
+)
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def model():
+    """The NAO MjModel (read-only: tests that change it take a copy)."""
+    from mjxcpg.robot import load_model
+
+    return load_model()
+
+
+@pytest.fixture(scope="session")
+def space():
+    """The report's 10-parameter space."""
+    from mjxcpg.space import SearchSpace
+
+    return SearchSpace.default()
+
+
+@pytest.fixture(scope="session")
+def rng():
+    """A fixed-seed generator (tests draw from it in a fixed order)."""
+    return np.random.default_rng(0)

@@ -1,0 +1,175 @@
+"""The NAO MJCF: loads in MuJoCo C and MJX, matches the reference data, and stands."""
+
+import subprocess
+import sys
+import textwrap
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from mjxcpg import constants as C
+from mjxcpg.robot import ModelError, load_model, stand_ctrl, stand_qpos
+
+
+def _stand(model, n_steps):
+    d = mujoco.MjData(model)
+    d.qpos[:] = stand_qpos(model)
+    d.ctrl[:] = stand_ctrl(model)
+    mujoco.mj_forward(model, d)
+    return d
+
+
+def test_loads_in_mjx_and_steps_without_nan(model):
+    mx = mjx.put_model(model)
+    d = mjx.put_data(model, _stand(model, 0))
+    step = jax.jit(mjx.step)
+    for _ in range(5):
+        d = step(mx, d)
+    assert np.all(np.isfinite(np.asarray(d.qpos)))
+    assert np.all(np.isfinite(np.asarray(d.qvel)))
+
+
+def test_total_mass_within_2_percent(model):
+    assert model.body_subtreemass[0] == pytest.approx(C.TOTAL_MASS, rel=0.02)
+
+
+def test_each_link_mass_within_5_percent(model):
+    for link, mass in C.LINK_MASS.items():
+        names = [C.body_name(link, s) for s in "LR"] if link in C.SIDED_LINKS else [link]
+        for name in names:
+            assert model.body(name).mass[0] == pytest.approx(mass, rel=0.05), name
+
+
+def test_joint_names_and_order(model):
+    hinges = [model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == 3]
+    assert tuple(hinges) == C.JOINTS
+
+
+def test_joint_ranges_match_reference(model):
+    for j, (lo, hi) in C.JOINT_LIMITS.items():
+        np.testing.assert_allclose(model.joint(j).range, [lo, hi], atol=1e-6, err_msg=j)
+
+
+def test_actuators_force_limited_to_joint_effort(model):
+    names = [model.actuator(i).name for i in range(model.nu)]
+    assert tuple(names) == C.ACTUATED_JOINTS
+    for j in C.ACTUATED_JOINTS:
+        act = model.actuator(j)
+        assert model.joint(act.trnid[0]).name == j
+        np.testing.assert_allclose(act.forcerange, [-C.JOINT_EFFORT[j], C.JOINT_EFFORT[j]])
+        assert act.forcelimited[0]
+
+
+def test_hip_yaw_pitch_joints_are_coupled(model):
+    """RHipYawPitch follows LHipYawPitch (one motor on NAO): driving L moves R equally."""
+    d = _stand(model, 0)
+    d.ctrl[model.actuator("LHipYawPitch").id] = -0.3
+    for _ in range(400):
+        mujoco.mj_step(model, d)
+    left, right = d.joint("LHipYawPitch").qpos[0], d.joint("RHipYawPitch").qpos[0]
+    assert left < -0.15
+    assert right == pytest.approx(left, abs=0.01)
+
+
+def test_sole_size(model):
+    for g in (C.LEFT_SOLE_GEOM, C.RIGHT_SOLE_GEOM):
+        size = 2 * model.geom(g).size
+        assert size[0] == pytest.approx(0.16, abs=0.01)
+        assert size[1] == pytest.approx(0.08, abs=0.01)
+
+
+def test_only_soles_touch_the_floor(model):
+    """The only geom pairs that can collide are sole-floor pairs."""
+    floor = model.geom(C.FLOOR_GEOM).id
+    colliding = set()
+    for a in range(model.ngeom):
+        for b in range(a + 1, model.ngeom):
+            if (model.geom_contype[a] & model.geom_conaffinity[b]) or (
+                model.geom_contype[b] & model.geom_conaffinity[a]
+            ):
+                colliding.add((a, b))
+    soles = {model.geom(C.LEFT_SOLE_GEOM).id, model.geom(C.RIGHT_SOLE_GEOM).id}
+    assert colliding == {tuple(sorted((s, floor))) for s in soles}
+
+
+def test_stands_for_six_seconds(model):
+    """Held at the stand keyframe by its own servos, NAO neither sinks nor slides."""
+    d = _stand(model, 0)
+    z0 = d.qpos[2]
+    feet0 = d.site_xpos[[model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id]]
+    for _ in range(int(6.0 / model.opt.timestep)):
+        mujoco.mj_step(model, d)
+    feet = d.site_xpos[[model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id]]
+    assert abs(d.qpos[2] - z0) < 0.02
+    assert np.linalg.norm(feet[:, :2] - feet0[:, :2], axis=1).max() < 0.01
+
+
+# MJX runs in float32; over 100 standing steps its qpos stays within this of MuJoCo C's (float64).
+MJX_C_QPOS_TOL = 1e-4
+
+
+def test_mjx_matches_mujoco_c_while_standing(model):
+    d = _stand(model, 0)
+    mx = mjx.put_model(model)
+    dx = mjx.put_data(model, d)
+    step = jax.jit(mjx.step)
+    for _ in range(100):
+        mujoco.mj_step(model, d)
+        dx = step(mx, dx)
+    np.testing.assert_allclose(np.asarray(dx.qpos), d.qpos, atol=MJX_C_QPOS_TOL)
+
+
+def test_mjx_batch_of_300_completes_under_timeout(tmp_path):
+    """A jitted, vmapped MJX batch of 300 standing robots finishes; a hang fails, not stalls."""
+    script = textwrap.dedent(
+        """
+        import jax, jax.numpy as jnp, numpy as np
+        from mujoco import mjx
+        from mjxcpg.devices import batch_sharding
+        from mjxcpg.robot import load_model
+        from mjxcpg.rollout import stand_data
+        m = load_model()
+        mx, d0 = mjx.put_model(m), stand_data(m)
+        def walk(d):
+            return jax.lax.fori_loop(0, 10, lambda i, d: mjx.step(mx, d), d)
+        batch = jax.tree.map(lambda x: jnp.broadcast_to(x, (300,) + x.shape), d0)
+        out = jax.jit(jax.vmap(walk))(jax.device_put(batch, batch_sharding()))
+        assert np.isfinite(np.asarray(out.qpos)).all()
+        print("ok", len(jax.devices()))
+        """
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=600
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split()[-2] == "ok"
+
+
+def test_missing_model_file_names_the_path(tmp_path):
+    path = tmp_path / "nope.xml"
+    with pytest.raises(ModelError, match="nope.xml"):
+        load_model(path)
+
+
+def test_corrupt_model_file_names_the_path(tmp_path):
+    path = tmp_path / "broken.xml"
+    path.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(ModelError, match="broken.xml"):
+        load_model(path)
+
+
+def test_render_stand_pose(tmp_path):
+    from mjxcpg.render import RenderError, render_model
+
+    try:
+        out = render_model(tmp_path / "nao.png", size=(160, 120))
+    except RenderError as err:
+        pytest.skip(str(err))
+    from PIL import Image
+
+    img = np.asarray(Image.open(out))
+    assert img.shape == (120, 160, 3)
+    assert img.std() > 10  # not a blank frame
