@@ -103,8 +103,6 @@ def _one_hot(index: list[int | None], n: int) -> np.ndarray:
 
 
 W = _weights()
-# NAO's sign for each output: target = bias + sign·gain·o. Mutable here only for experiments.
-JOINT_SIGN = np.ones(12, np.float32)
 # Selection matrices rather than gathers: one matmul each, and vmap-friendly.
 GAIN_SELECT = _one_hot([s.gain - 1 for s in _SLAVES], N_GAIN)  # (12, 6)
 BIAS_SELECT = _one_hot([None if s.bias is None else s.bias - 1 for s in _SLAVES], N_BIAS)  # (12, 4)
@@ -248,4 +246,4 @@ def open_loop_trace(
 
 def joint_targets(params: CPGParams, outputs: jax.Array) -> jax.Array:
     """Joint targets bias + gain·o in CPG_JOINTS order from slave outputs (..., 12)."""
-    return BIAS_SELECT @ params.bias + JOINT_SIGN * (GAIN_SELECT @ params.gain) * outputs
+    return BIAS_SELECT @ params.bias + (GAIN_SELECT @ params.gain) * outputs

@@ -288,7 +288,7 @@ class Evaluator:
             except mujoco.batch.SimulationError as err:  # these kept their pre-call state
                 failed = np.isin(ids, err.ids)
             now_bad = sim.warning[:, _BAD_WARNINGS, 1].sum(axis=1)
-            finite = np.isfinite(qpos[ids]).all(axis=1) & np.isfinite(qvel[ids]).all(axis=1)
+            finite = reward.is_sane(qpos[ids], qvel[ids])
             ok = ~failed & finite & (now_bad[ids] == bad[ids])
             if not ok.all():  # restore the last finite state; the walk is over
                 state[ids[~ok]] = saved[~ok]

@@ -3,7 +3,7 @@
 A reward of 0.1 can come from walking, or from sliding, shuffling or hopping forward. `analyse`
 tells them apart from the trajectory: a foot is in the air when the lowest corner of its sole is
 more than `LIFT_HEIGHT` above the floor; a walk has several lifts of each foot, alternating, with
-both feet rarely airborne at once, and the stance foot barely slipping.
+both feet rarely airborne at once, and each foot moving forward mostly while lifted.
 """
 
 from __future__ import annotations
@@ -15,12 +15,14 @@ import numpy as np
 
 from mjxcpg import constants as C
 
-# A sole corner 5 mm above the floor is clear of it: contact penetration while standing is ≈1 mm.
-LIFT_HEIGHT = 0.005
+# A sole corner 3 mm above the floor is clear of it: a loaded sole sinks ≈1-2 mm into MuJoCo's
+# soft contact, and the CPG gaits that step lift their feet 1-2 cm at most.
+LIFT_HEIGHT = 0.003
 MIN_LIFT_STEPS = 3  # control steps (30 ms) for a lift to count, so contact chatter does not
 MIN_LIFTS = 3  # lifts of each foot for a walk (a 6 s walk at ~1 Hz has about 5)
+MIN_ALTERNATION = 0.75  # L R L R …, allowing for an occasional missed or double step
 MAX_BOTH_AIR = 0.05  # fraction of the walk with both feet up: more is hopping
-MAX_SLIP = 0.03  # m a foot may slide, in total, while on the floor
+MIN_AIR_TRAVEL = 0.5  # a walking foot moves forward mostly while lifted; a shuffling one slides
 
 
 def _sole_corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
@@ -54,11 +56,12 @@ class GaitStats:
     """Stepping statistics of one walk."""
 
     lifts: tuple[int, int]  # lifts of the left and right foot
-    alternating: bool  # lifts of the two feet interleave (L R L R …)
+    alternation: float  # fraction of consecutive lifts (by start time) made by the other foot
     both_air: float  # fraction of control steps with both feet up
-    slip: tuple[float, float]  # m each foot slid while on the floor
+    air_travel: tuple[float, float]  # share of each foot's forward travel made in the air
+    slip: tuple[float, float]  # m each sole's lowest point slid along the floor while down
     max_clearance: tuple[float, float]  # m, highest lowest-corner of each sole
-    walking: bool  # all of the above within the thresholds
+    walking: bool  # stepping (see `analyse`)
 
     def as_dict(self) -> dict:
         """Plain types, for JSON."""
@@ -66,32 +69,44 @@ class GaitStats:
 
 
 def analyse(model: mujoco.MjModel, qpos: np.ndarray) -> GaitStats:
-    """Gait statistics of a qpos trajectory (T, nq) at the control rate."""
+    """Gait statistics of a qpos trajectory (T, nq) at the control rate.
+
+    Walking means: each foot lifts at least MIN_LIFTS times, the lifts alternate between the feet
+    (MIN_ALTERNATION), both feet are rarely up together (MAX_BOTH_AIR: not hopping), and each
+    foot makes most of its forward travel in the air (MIN_AIR_TRAVEL: not sliding or shuffling).
+    """
     corners = sole_corners(model, qpos)
     heights = corners[..., 2].min(axis=2)  # (T, 2)
     air = heights > LIFT_HEIGHT
     lifts = [_runs(air[:, k], MIN_LIFT_STEPS) for k in range(2)]
-    # alternate: merge both feet's lifts by start time; no two consecutive from the same foot
-    order = sorted([(s, k) for k in range(2) for s, _ in lifts[k]])
-    alternating = len(order) > 1 and all(a[1] != b[1] for a, b in zip(order, order[1:]))
-    # slip: how far the sole's lowest material point moves along the floor between two control
-    # steps with the foot down. Rolling over a heel or toe edge moves the contact, not the point.
-    slip = []
+    order = [k for _, k in sorted((s, k) for k in range(2) for s, _ in lifts[k])]
+    switches = [a != b for a, b in zip(order, order[1:])]
+    alternation = float(np.mean(switches)) if switches else 0.0
     t = np.arange(len(qpos) - 1)
+    slip, air_travel = [], []
     for k in range(2):
         down = ~air[1:, k] & ~air[:-1, k]
+        # the sole's lowest material point: rolling over a heel or toe edge moves the contact
+        # point, not the material, so only real sliding counts
         c = corners[:-1, k, :, 2].argmin(axis=1)
         step = np.linalg.norm(corners[t + 1, k, c, :2] - corners[t, k, c, :2], axis=1)
         slip.append(float(step[down].sum()))
+        dx = np.abs(np.diff(corners[:, k, :, 0].mean(axis=1)))
+        up = air[1:, k] | air[:-1, k]
+        air_travel.append(float(dx[up].sum() / dx.sum()) if dx.sum() > 0 else 0.0)
     both = float((air[:, 0] & air[:, 1]).mean()) if len(air) else 0.0
     n = (len(lifts[0]), len(lifts[1]))
     walking = (
-        min(n) >= MIN_LIFTS and alternating and both <= MAX_BOTH_AIR and max(slip) <= MAX_SLIP
+        min(n) >= MIN_LIFTS
+        and alternation >= MIN_ALTERNATION
+        and both <= MAX_BOTH_AIR
+        and min(air_travel) >= MIN_AIR_TRAVEL
     )
     return GaitStats(
         lifts=n,
-        alternating=bool(alternating),
+        alternation=alternation,
         both_air=both,
+        air_travel=(air_travel[0], air_travel[1]),
         slip=(slip[0], slip[1]),
         max_clearance=(float(heights[:, 0].max()), float(heights[:, 1].max())),
         walking=bool(walking),

@@ -35,6 +35,18 @@ def is_fallen(torso_pos, torso_quat):
     return (torso_pos[..., 2] < FALL_HEIGHT) | (torso_up_z(torso_quat) < FALL_TILT_COS)
 
 
+# A state beyond these is a simulation blowing up, not a robot: NAO's joints are limited to
+# 8.3 rad/s and a 5.3 kg robot falling from 0.57 m moves at a few m/s. NaN and inf fail the
+# comparisons too, so one test catches every way a state goes bad.
+MAX_ABS_QPOS = 50.0  # m or rad
+MAX_ABS_QVEL = 200.0  # m/s or rad/s
+
+
+def is_sane(qpos, qvel):
+    """True where the state is finite and physically plausible: (…, nq), (…, nv) -> (…)."""
+    return (abs(qpos) < MAX_ABS_QPOS).all(axis=-1) & (abs(qvel) < MAX_ABS_QVEL).all(axis=-1)
+
+
 def reward(dx, dy, fell):
     """The report's reward from the feet-midpoint displacement and the fall flag."""
     return K_X * dx + K_Y * abs(dy) + K_P * fell

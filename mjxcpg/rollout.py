@@ -3,7 +3,8 @@
 A rollout starts from the `stand` keyframe and runs at most `horizon` control steps of 10 ms:
 CPG step (hip-pitch feedback from the simulated LHipPitch / RHipPitch) → joint position targets →
 physics substeps → fall check. A fallen robot freezes: its state stops changing and its reward is
-final. A simulation whose state turns non-finite keeps its last finite state, is flagged
+final. A simulation whose state turns non-finite (or implausibly large: `reward.is_sane`) keeps
+its last good state, is flagged
 `diverged` and counts as a fall, so the reward is always finite.
 
 Entering the gait. The keyframe is NAO's bent-knee stand; the CPG's targets start near
@@ -178,7 +179,7 @@ def advance(
         return mjx.step(model, d), None
 
     data, _ = jax.lax.scan(physics, data, None, length=n_sub)
-    finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+    finite = reward.is_sane(data.qpos, data.qvel)
     take = state.alive & finite
     keep = lambda new, old: jnp.where(take, new, old)  # noqa: E731
     fallen = reward.is_fallen(data.qpos[0:3], data.qpos[3:7])

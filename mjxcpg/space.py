@@ -18,7 +18,9 @@ import numpy as np
 
 from mjxcpg.cpg import DEFAULT_KF, N_BIAS, N_GAIN, CPGParams
 
-# Decided by measurement in the evaluator work; 0 (no feedback) until then.
+# Hip-pitch feedback gain k (report eq. 5). Measured on this model, 2000 uniform random sets of
+# the default space each (native backend, seed 5): k = 0 gave 7 sets at reward >= 0.1,
+# k = 0.765 gave 1 and k = -1 gave 0. Feedback opens as a search dimension with open=("k",).
 DEFAULT_K = 0.0
 
 # Values within this fraction of a range outside it are float rounding (a float32 copy of 0.01

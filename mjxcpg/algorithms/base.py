@@ -79,7 +79,7 @@ class Algorithm(abc.ABC):
         """The state after learning the (finite) rewards of the batch `U` returned by `ask`."""
 
     def diagnostics(self, state: PyTree) -> dict[str, np.ndarray]:
-        """Small per-batch figures worth recording in the history (after `tell`)."""
+        """Small figures about the batch just asked (the loop records them with the batch)."""
         return {}
 
     def __repr__(self) -> str:

@@ -5,12 +5,12 @@ noise, on standardised rewards. The model is a GPJax `ConjugateModel` (`Prior * 
 hyperparameters are `LogBounded`: a sigmoid on the log scale keeps every lengthscale in
 [0.01, 10], the signal variance in [0.05, 20] and the noise variance in [1e-6, 1] (standardised
 units; the floor keeps the Cholesky factor of a 1200-point Gram matrix well conditioned in
-float64). They are fitted by maximum marginal likelihood with `gpx.fit` (optax Adam),
+float64). They are fitted by maximum marginal likelihood with `gpx.fit_lbfgs` (optax L-BFGS),
 warm-started from the previous fit.
 
 Speed. GPJax's own `conjugate_mll` differentiates through the Cholesky factorisation, which on
 this 2-core CPU costs ~0.4 s per gradient at n = 1200 (a 200-step fit took ~75 s). The objective
-handed to `gpx.fit` here is the same log marginal likelihood (a test holds it equal to
+handed to `gpx.fit_lbfgs` here is the same log marginal likelihood (a test holds it equal to
 `gpx.objectives.conjugate_mll`), with the gradient with respect to the Gram matrix written out,
 dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r, so one factorisation and one inverse per step
 (~0.1 s) replace the reverse-mode Cholesky. Prediction uses the same explicit K^-1 so the
@@ -34,7 +34,6 @@ nor to any prediction; the code compiles once per bucket, not once per batch.
 from __future__ import annotations
 
 import math
-from functools import partial
 
 import equinox as eqx
 import gpjax as gpx
@@ -42,7 +41,6 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
-import optax
 from flax import struct
 from gpjax.parameters import val
 from jaxtyping import Array, Float
@@ -175,30 +173,33 @@ def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.
     return (y - mu) / sd * mask, mu, sd
 
 
-@partial(jax.jit, static_argnames=("num_iters",))
+@jax.jit
 def fit(
-    h0: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask, num_iters: int, lr
+    h0: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask, max_iters
 ) -> tuple[Hypers, jax.Array]:
-    """Maximum-marginal-likelihood hyperparameters by `gpx.fit` (Adam), from `h0`; and the NLL.
+    """Maximum-marginal-likelihood hyperparameters from `h0` by `gpx.fit_lbfgs`; and the NLL.
 
-    If the fit ends on a non-finite likelihood (it should not), the start `h0` is kept.
+    L-BFGS (optax, zoom line search) rather than `gpx.fit`'s Adam: a cold fit at n = 300
+    needed ~200 Adam steps (irrelevant lengthscales creep to the upper bound) and a warm Adam
+    restart jitters every parameter by ~lr for its first steps; L-BFGS converges in tens of
+    iterations cold and improves a warm start monotonically. If the fit ends worse than `h0`
+    or non-finite (it should not), `h0` is kept. `max_iters` is traced (it only bounds the
+    while loop), so cold and warm fits share one compilation per bucket.
     """
-    h0 = jax.tree.map(jnp.asarray, h0)
-    model = build_model(h0)
+    model0 = build_model(jax.tree.map(jnp.asarray, h0))
     data = gpx.Dataset(X=X, y=y_std[:, None])
-    model, _ = gpx.fit(
-        model=model,
+    model, _ = gpx.fit_lbfgs(
+        model=model0,
         objective=lambda m, d: masked_nll(m, d, mask),
         train_data=data,
-        optim=optax.adam(lr),
-        num_iters=num_iters,
-        verbose=False,
+        max_iters=max_iters,
+        max_linesearch_steps=10,
+        safe=False,  # the input checks insist on a Python int max_iters
     )
-    nll = masked_nll(model, data, mask)
-    nll0 = masked_nll(build_model(h0), data, mask)
-    h = hypers_of(model)
+    nll, nll0 = masked_nll(model, data, mask), masked_nll(model0, data, mask)
+    h, h_start = hypers_of(model), hypers_of(model0)
     ok = jnp.isfinite(nll) & (nll <= nll0) & jnp.all(jnp.isfinite(h.lengthscale))
-    h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, hypers_of(build_model(h0)))
+    h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, h_start)
     return h, jnp.where(ok, nll, nll0)
 
 

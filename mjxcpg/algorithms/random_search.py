@@ -48,7 +48,8 @@ class RandomSearch(Algorithm):
         n = self.batch_size
         if self.sobol:
             sampler = qmc.Sobol(self.dim, scramble=True, seed=int(state.seed))
-            sampler.fast_forward(int(state.asked))
+            if int(state.asked) > 0:  # scipy's fast_forward(0) underflows
+                sampler.fast_forward(int(state.asked))
             with warnings.catch_warnings():
                 # Balance needs powers of two; a continued sequence is still low-discrepancy.
                 warnings.simplefilter("ignore", UserWarning)

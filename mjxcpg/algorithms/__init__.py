@@ -1,0 +1,44 @@
+"""Search algorithms over the unit cube behind one ask/tell protocol, and their registry.
+
+`ALGORITHMS` maps a name to a class; the CLI and the tests read it. `make(name, dim, **options)`
+builds one. Every algorithm maximises reward over [0, 1]^d (see `base.Algorithm`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mjxcpg.algorithms.base import Algorithm, reflect, to_fitness
+from mjxcpg.algorithms.bo import BO, BOLevel
+from mjxcpg.algorithms.cmaes import CMAES
+from mjxcpg.algorithms.ga import GA
+from mjxcpg.algorithms.random_search import RandomSearch, SobolSearch
+
+ALGORITHMS: dict[str, type[Algorithm]] = {
+    cls.name: cls for cls in (RandomSearch, SobolSearch, GA, CMAES, BO, BOLevel)
+}
+
+
+def make(name: str, dim: int, **options: Any) -> Algorithm:
+    """The registered algorithm `name` on the d-dimensional unit cube, with its options."""
+    try:
+        cls = ALGORITHMS[name]
+    except KeyError:
+        valid = ", ".join(sorted(ALGORITHMS))
+        raise ValueError(f"unknown algorithm {name!r}; valid names: {valid}") from None
+    return cls(dim, **options)
+
+
+__all__ = [
+    "ALGORITHMS",
+    "Algorithm",
+    "BO",
+    "BOLevel",
+    "CMAES",
+    "GA",
+    "RandomSearch",
+    "SobolSearch",
+    "make",
+    "reflect",
+    "to_fitness",
+]

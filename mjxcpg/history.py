@@ -1,0 +1,277 @@
+"""Every evaluation of a search, append-only on disk, one file per batch.
+
+Layout of a run directory:
+
+    meta.json                 format, algorithm name and options, seed, dim, budget (JSON)
+    batches/batch_000000.npz  one uncompressed npz per batch, numbered from 0
+
+A batch file holds `U` (m, d) cube points, `index` (m,) global evaluation indices, every field
+the objective returned as `field.<name>` (first axis m; "reward" always, plus e.g. "params",
+"fell", "steps", "dx", "dy", "diverged"), `field.reward_told` (the finite reward the algorithm
+was told), the scalars `number`, `wall_time` (seconds of the objective call), `finished_at`
+(Unix time), `n_nonfinite`, and the algorithm's diagnostics as `diag.<name>` (BO's kappa and
+fitted lengthscales, the GA's best fitness, ...).
+
+Writes are atomic: a batch is written to a temporary name in the same directory, fsynced,
+`os.replace`d onto its final name and the directory fsynced, so a run killed at any moment
+loses at most the batch in flight, and a batch file is either whole or absent. Leftover
+temporary files are ignored. A trailing batch file that cannot be read back (truncated or
+corrupted by something outside this module, e.g. a partial copy) is *ignored with a warning*
+(resume then re-runs that batch and replaces the file); an unreadable file before the last,
+a gap in the numbering or inconsistent fields is an error. Nothing is ever silently mixed in.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "mjxcpg-history/1"
+META_FILE = "meta.json"
+BATCH_DIR = "batches"
+_BATCH_RE = re.compile(r"^batch_(\d{6})\.npz$")
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+class HistoryError(ValueError):
+    """A run directory that cannot be read back consistently."""
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One evaluated batch: its points, every objective field and the algorithm's diagnostics."""
+
+    number: int
+    start: int
+    U: np.ndarray
+    fields: dict[str, np.ndarray]
+    wall_time: float
+    finished_at: float = field(default_factory=time.time)
+    n_nonfinite: int = 0
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of evaluations in the batch."""
+        return len(self.U)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The npz members of this batch."""
+        for name in [*self.fields, *self.diagnostics]:
+            if not _NAME_RE.match(name):
+                raise ValueError(f"field/diagnostic name {name!r} is not an identifier")
+        out = {
+            "U": np.asarray(self.U, dtype=np.float64),
+            "index": np.arange(self.start, self.start + self.n),
+            "number": np.asarray(self.number),
+            "wall_time": np.asarray(self.wall_time, dtype=np.float64),
+            "finished_at": np.asarray(self.finished_at, dtype=np.float64),
+            "n_nonfinite": np.asarray(self.n_nonfinite),
+        }
+        out |= {f"field.{k}": np.asarray(v) for k, v in self.fields.items()}
+        out |= {f"diag.{k}": np.asarray(v) for k, v in self.diagnostics.items()}
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Batch:
+        """The batch stored in npz members (inverse of `to_arrays`)."""
+        index = arrays["index"]
+        return cls(
+            number=int(arrays["number"]),
+            start=int(index[0]) if len(index) else 0,
+            U=arrays["U"],
+            fields={k[6:]: v for k, v in arrays.items() if k.startswith("field.")},
+            wall_time=float(arrays["wall_time"]),
+            finished_at=float(arrays["finished_at"]),
+            n_nonfinite=int(arrays["n_nonfinite"]),
+            diagnostics={k[5:]: v for k, v in arrays.items() if k.startswith("diag.")},
+        )
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write a file through `write(fileobj)` so that it appears whole or not at all."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    _fsync_dir(path.parent)
+
+
+def _batch_path(root: Path, number: int) -> Path:
+    return root / BATCH_DIR / f"batch_{number:06d}.npz"
+
+
+def _read_batch(path: Path, dim: int, start: int, number: int) -> Batch:
+    """Load and validate one batch file (reading every member checks its zip CRC)."""
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    batch = Batch.from_arrays(arrays)
+    m = batch.n
+    if batch.number != number:
+        raise HistoryError(f"{path.name} holds batch {batch.number}")
+    if batch.U.shape != (m, dim) or not np.array_equal(arrays["index"], np.arange(start, start + m)):
+        raise HistoryError(f"{path.name}: U shape {batch.U.shape} or indices do not follow on")
+    if "reward" not in batch.fields:
+        raise HistoryError(f"{path.name} has no reward field")
+    for k, v in batch.fields.items():
+        if v.ndim == 0 or v.shape[0] != m:
+            raise HistoryError(f"{path.name}: field {k!r} has shape {v.shape}, expected ({m}, ...)")
+    return batch
+
+
+class History:
+    """The evaluations of one run: metadata plus batches, mirrored append-only on disk."""
+
+    def __init__(self, path: str | os.PathLike, meta: Mapping[str, Any], batches=()):
+        self.path = Path(path)
+        self.meta = dict(meta)
+        self.batches: list[Batch] = list(batches)
+
+    @classmethod
+    def create(cls, path: str | os.PathLike, meta: Mapping[str, Any]) -> History:
+        """A new, empty run directory; refuses a non-empty one (never overwrites)."""
+        path = Path(path)
+        if path.exists() and any(path.iterdir()):
+            raise FileExistsError(f"{path} exists and is not empty; refusing to overwrite it")
+        (path / BATCH_DIR).mkdir(parents=True, exist_ok=True)
+        history = cls(path, {"format": FORMAT, **meta})
+        history.write_meta()
+        return history
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> History:
+        """Read a run directory back, batches in order (see the module docstring on corruption)."""
+        path = Path(path)
+        try:
+            meta = json.loads((path / META_FILE).read_text())
+        except (OSError, ValueError) as e:
+            raise HistoryError(f"{path} is not a readable run directory: {e}") from e
+        if meta.get("format") != FORMAT:
+            raise HistoryError(f"{path}: unknown format {meta.get('format')!r}, expected {FORMAT}")
+        numbers = sorted(
+            int(m.group(1))
+            for p in (path / BATCH_DIR).glob("batch_*.npz")
+            if (m := _BATCH_RE.match(p.name))
+        )
+        if numbers != list(range(len(numbers))):
+            missing = sorted(set(range(max(numbers, default=-1) + 1)) - set(numbers))
+            raise HistoryError(f"{path}: batch files missing: {missing}")
+        batches: list[Batch] = []
+        start = 0
+        for number in numbers:
+            p = _batch_path(path, number)
+            try:
+                batch = _read_batch(p, int(meta["dim"]), start, number)
+            except Exception as e:
+                if number == numbers[-1]:
+                    warnings.warn(
+                        f"ignoring unreadable trailing batch file {p} ({type(e).__name__}: {e})",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
+                    break
+                raise HistoryError(f"unreadable batch file {p} before the last: {e}") from e
+            if batches and set(batch.fields) != set(batches[0].fields):
+                raise HistoryError(
+                    f"{p.name} has fields {sorted(batch.fields)}, "
+                    f"batch 0 has {sorted(batches[0].fields)}"
+                )
+            batches.append(batch)
+            start += batch.n
+        return cls(path, meta, batches)
+
+    def write_meta(self) -> None:
+        """Write meta.json atomically."""
+        text = json.dumps(self.meta, indent=2, sort_keys=True).encode()
+        _atomic_write(self.path / META_FILE, lambda f: f.write(text))
+
+    def append(self, batch: Batch) -> Path:
+        """Write the next batch's file atomically, then keep it in memory; returns its path."""
+        if batch.number != len(self.batches) or batch.start != self.n:
+            raise ValueError(
+                f"batch {batch.number} starting at {batch.start} does not follow "
+                f"{len(self.batches)} batches / {self.n} evaluations"
+            )
+        if batch.U.shape != (batch.n, int(self.meta["dim"])):
+            raise ValueError(f"batch U has shape {batch.U.shape}, dim is {self.meta['dim']}")
+        if self.batches and set(batch.fields) != set(self.batches[0].fields):
+            raise ValueError(
+                f"batch fields {sorted(batch.fields)} differ from {sorted(self.batches[0].fields)}"
+            )
+        path = _batch_path(self.path, batch.number)
+        arrays = batch.to_arrays()
+        _atomic_write(path, lambda f: np.savez(f, **arrays))
+        self.batches.append(batch)
+        return path
+
+    @property
+    def n(self) -> int:
+        """Number of evaluations recorded."""
+        return sum(b.n for b in self.batches)
+
+    @property
+    def field_names(self) -> list[str]:
+        """Names of the per-evaluation fields (objective outputs plus reward_told)."""
+        return sorted(self.batches[0].fields) if self.batches else []
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """One per-evaluation field (or U, index, batch), concatenated in evaluation order."""
+        return self.arrays()[name]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every per-evaluation array concatenated in order: U, index, batch and each field."""
+        d = int(self.meta["dim"])
+        out = {
+            "U": np.concatenate([b.U for b in self.batches]) if self.batches else np.zeros((0, d)),
+            "index": np.arange(self.n),
+            "batch": np.concatenate([np.full(b.n, b.number) for b in self.batches])
+            if self.batches
+            else np.zeros(0, dtype=int),
+        }
+        for name in self.field_names:
+            out[name] = np.concatenate([b.fields[name] for b in self.batches])
+        return out
+
+    @property
+    def U(self) -> np.ndarray:
+        """All evaluated cube points, (n, d)."""
+        return self["U"]
+
+    @property
+    def reward(self) -> np.ndarray:
+        """All rewards as the objective returned them (may hold NaN), (n,)."""
+        return self["reward"] if self.batches else np.zeros(0)
+
+    @property
+    def diagnostics(self) -> list[dict[str, np.ndarray]]:
+        """The algorithm's diagnostics, one dict per batch."""
+        return [b.diagnostics for b in self.batches]
+
+    def __repr__(self) -> str:
+        return (
+            f"History({str(self.path)!r}, algorithm={self.meta.get('algorithm')!r}, "
+            f"n={self.n}, batches={len(self.batches)})"
+        )

@@ -1,0 +1,32 @@
+"""The report's standard-line counts (report §III.C).
+
+A reward >= 0.07 walks steadily, >= 0.1 walks well, < -0.1 fell. The report compares algorithms
+by how many of their first 1200 evaluations reach each line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STANDARD_LINES = (-0.1, 0.07, 0.1)
+FALL_LINE = -0.1
+
+
+def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict[float, np.ndarray]:
+    """Cumulative counts vs evaluation index: >= line for a line >= 0, < line (falls) below 0.
+
+    Non-finite rewards (failed rollouts) never reach a positive line and count as falls.
+    """
+    r = np.asarray(rewards, dtype=np.float64).reshape(-1)
+    out = {}
+    for line in lines:
+        line = float(line)
+        hit = (r >= line) if line >= 0 else ~(r >= line)
+        out[line] = np.cumsum(hit)
+    return out
+
+
+def final_counts(rewards, lines=STANDARD_LINES) -> dict[float, int]:
+    """Total count at each line over all rewards given (see `counts_at_lines`)."""
+    counts = counts_at_lines(rewards, lines)
+    return {line: int(c[-1]) if len(c) else 0 for line, c in counts.items()}

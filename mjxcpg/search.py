@@ -1,0 +1,232 @@
+"""The search loop: ask a batch, evaluate it in one objective call, tell, record.
+
+`run_search(algorithm, objective, budget, seed, out_dir)` drives any registered algorithm
+(`mjxcpg.algorithms.make`) against an objective `U (n, d) -> {"reward": (n,), ...}` and records
+every evaluation in a `History` on disk after every batch.
+
+Keys. `key = jax.random.key(seed)` splits into an init key and a loop key; batch b uses
+`split(fold_in(loop_key, b))` for its ask and tell. The same seed gives the same run.
+
+Budget. Exactly `budget` evaluations are made: a batch that would overshoot is cut to the
+evaluations left. A cut batch is evaluated and recorded but *not told*: no algorithm ever sees a
+partial generation (a truncated GA/CMA-ES generation would bias selection), and since it is the
+last batch nothing after it depends on the algorithm's state. A budget below the first batch
+the algorithm needs (BO's initial design, the GA's population) is an error.
+
+Non-finite rewards are the loop's business, in one place (`sanitise_rewards`): NaN or +-inf
+becomes `NONFINITE_REWARD` = -1.0, below the fall penalty (-0.5 and below), so a diverged
+rollout ranks below any fall; the history keeps the raw reward, the told one
+(`reward_told`) and a per-batch count. Algorithms (and the GP) never see a non-finite value.
+
+Resume is replay. Only evaluations are checkpointed, not algorithm state: with `resume=True`
+the algorithm is re-run from the seed and, for each batch already on disk, the re-asked points
+are checked to be bit-identical to the recorded ones (which also catches a changed algorithm,
+option or seed) and the recorded rewards are told instead of calling the objective; then the
+run continues live. An interrupted run therefore ends exactly as an uninterrupted one. The cost
+is re-running the algorithm's own computation for the recorded batches (for BO, one GP fit and
+proposal per batch), which is small next to the simulations.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+from mjxcpg.algorithms.base import Algorithm
+from mjxcpg.history import FORMAT, Batch, History
+from mjxcpg.metrics import STANDARD_LINES, final_counts
+
+NONFINITE_REWARD = -1.0
+RESERVED_FIELDS = ("reward_told",)
+Objective = Callable[[np.ndarray], Mapping[str, Any]]
+
+
+class ResumeMismatch(ValueError):
+    """A resumed run that does not replay what is on disk."""
+
+
+def sanitise_rewards(reward) -> tuple[np.ndarray, int]:
+    """The rewards with NaN/inf replaced by NONFINITE_REWARD, and how many were replaced."""
+    r = np.array(reward, dtype=np.float64).reshape(-1)
+    bad = ~np.isfinite(r)
+    r[bad] = NONFINITE_REWARD
+    return r, int(bad.sum())
+
+
+def check_result(result: Mapping[str, Any], n: int) -> dict[str, np.ndarray]:
+    """The objective's output as arrays, checked: a (n,) reward, every field with first axis n."""
+    if not isinstance(result, Mapping):
+        raise TypeError(f"objective must return a mapping of arrays, got {type(result).__name__}")
+    if "reward" not in result:
+        raise ValueError(f"objective result has no 'reward' field (fields: {sorted(result)})")
+    out = {}
+    for name, value in result.items():
+        if name in RESERVED_FIELDS:
+            raise ValueError(f"objective field name {name!r} is reserved by the search loop")
+        a = np.asarray(value)
+        want = (n,) if name == "reward" else (n, ...)
+        if a.ndim == 0 or a.shape[0] != n or (name == "reward" and a.shape != (n,)):
+            raise ValueError(
+                f"objective field {name!r} has shape {a.shape}, expected {want} for a batch of {n}"
+            )
+        out[name] = a
+    return out
+
+
+def _meta(algorithm: Algorithm, seed: int, budget: int) -> dict[str, Any]:
+    return {
+        "format": FORMAT,
+        "algorithm": algorithm.name,
+        "options": algorithm.options,
+        "seed": seed,
+        "dim": algorithm.dim,
+        "budget": budget,
+        "nonfinite_reward": NONFINITE_REWARD,
+    }
+
+
+def _open_history(out_dir: Path, meta: dict[str, Any], resume: bool) -> History:
+    if resume and (out_dir / "meta.json").exists():
+        history = History.load(out_dir)
+        # JSON round trip so that tuples and lists compare equal.
+        given = _json_roundtrip(meta)
+        mismatched = [
+            f"{k}: saved {history.meta.get(k)!r}, given {given[k]!r}"
+            for k in ("algorithm", "options", "seed", "dim")
+            if history.meta.get(k) != given[k]
+        ]
+        if mismatched:
+            raise ResumeMismatch(f"cannot resume {out_dir}: " + "; ".join(mismatched))
+        if history.n > meta["budget"]:
+            raise ValueError(
+                f"cannot resume {out_dir} with budget {meta['budget']}: "
+                f"it already holds {history.n} evaluations"
+            )
+        if history.meta.get("budget") != meta["budget"]:
+            history.meta["budget"] = meta["budget"]
+            history.write_meta()
+        for p in (out_dir / "batches").glob(".batch_*.tmp-*"):
+            p.unlink()  # leftovers of a write that was killed
+        return history
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise FileExistsError(
+            f"{out_dir} exists and is not empty; pass resume=True to continue it, "
+            "or choose a new directory (runs are never overwritten)"
+        )
+    return History.create(out_dir, meta)
+
+
+def _json_roundtrip(obj):
+    import json
+
+    return json.loads(json.dumps(obj))
+
+
+def run_search(
+    algorithm: Algorithm,
+    objective: Objective,
+    budget: int,
+    seed: int,
+    out_dir: str | os.PathLike,
+    resume: bool = False,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> History:
+    """Run `algorithm` on `objective` for exactly `budget` evaluations; returns the History."""
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1:
+        raise ValueError(f"budget must be a positive integer, got {budget!r}")
+    budget = int(budget)
+    if budget < algorithm.min_budget:
+        raise ValueError(
+            f"budget {budget} is smaller than the first batch {algorithm.name!r} needs: "
+            f"minimum budget {algorithm.min_budget}"
+        )
+    seed = int(seed)
+    out_dir = Path(out_dir)
+    history = _open_history(out_dir, _meta(algorithm, seed, budget), resume)
+    recorded = list(history.batches)
+
+    key_init, key_loop = jax.random.split(jax.random.key(seed))
+    state = algorithm.init(key_init)
+    done, number = 0, 0
+    told_all: list[np.ndarray] = []
+    n_nonfinite = 0
+    while done < budget:
+        key_ask, key_tell = jax.random.split(jax.random.fold_in(key_loop, number))
+        U, state = algorithm.ask(key_ask, state)
+        U = np.asarray(U, dtype=np.float64)
+        if U.ndim != 2 or U.shape[1] != algorithm.dim or len(U) == 0:
+            raise RuntimeError(f"{algorithm.name} asked U of shape {U.shape}, dim {algorithm.dim}")
+        if not (np.all(U >= 0.0) and np.all(U <= 1.0)):
+            raise RuntimeError(f"{algorithm.name} asked points outside the unit cube")
+        m = min(len(U), budget - done)
+        cut = m < len(U)
+        U = U[:m]
+
+        diagnostics = algorithm.diagnostics(state)
+
+        replay = number < len(recorded)
+        if replay:
+            rec = recorded[number]
+            if rec.n < m:
+                raise ResumeMismatch(
+                    f"batch {number} was cut to {rec.n} evaluations by the earlier budget; "
+                    "a run cannot be extended past a cut batch"
+                )
+            if rec.U.shape != U.shape or not np.array_equal(rec.U, U):
+                raise ResumeMismatch(
+                    f"batch {number}: the re-asked points differ from the recorded ones "
+                    "(changed code, options or seed?)"
+                )
+            fields = {k: v for k, v in rec.fields.items() if k not in RESERVED_FIELDS}
+            wall = rec.wall_time
+        else:
+            t0 = time.perf_counter()
+            result = objective(U)
+            wall = time.perf_counter() - t0
+            fields = check_result(result, m)
+
+        told, bad = sanitise_rewards(fields["reward"])
+        if not replay:
+            # On disk before `tell`, so an algorithm failure cannot lose simulated evaluations.
+            history.append(
+                Batch(
+                    number=number,
+                    start=done,
+                    U=U,
+                    fields={**fields, "reward_told": told},
+                    wall_time=wall,
+                    n_nonfinite=bad,
+                    diagnostics=diagnostics,
+                )
+            )
+        if not cut:
+            state = algorithm.tell(key_tell, state, U, told)
+        done += m
+        number += 1
+        n_nonfinite += bad
+        told_all.append(told)
+        if progress is not None:
+            progress(_progress(algorithm, number, done, budget, told_all, n_nonfinite, wall, replay))
+    return history
+
+
+def _progress(algorithm, number, done, budget, told_all, n_nonfinite, wall, replay):
+    rewards = np.concatenate(told_all)
+    counts = final_counts(rewards, STANDARD_LINES)
+    return {
+        "algorithm": algorithm.name,
+        "batch": number - 1,
+        "done": done,
+        "budget": budget,
+        "best_reward": float(rewards.max()),
+        "counts": counts,  # {-0.1: falls (< line), 0.07: >= line, 0.1: >= line}
+        "nonfinite": n_nonfinite,
+        "wall_time": wall,
+        "replayed": replay,
+    }

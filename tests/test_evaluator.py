@@ -1,0 +1,175 @@
+"""The rollout and the batch evaluator: exact reward, batching invariance, falls, divergence,
+MJX against MuJoCo C, and no recompiles within a bucket. Horizons are short to stay fast."""
+
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from mjxcpg import reward
+from mjxcpg.evaluator import Evaluator, bucket_size
+from mjxcpg.robot import load_model
+from mjxcpg.rollout import WalkConfig
+
+SHORT = WalkConfig(horizon=60, ramp_steps=20)
+BUCKETS = (4, 16)  # small buckets keep compiles cheap; multiples of the 2 test devices
+
+
+@pytest.fixture(scope="module")
+def mjx_short(space):
+    return Evaluator(space=space, backend="mjx", cfg=SHORT, buckets=BUCKETS, chunk=20)
+
+
+@pytest.fixture(scope="module")
+def native_short(space):
+    return Evaluator(space=space, backend="native", cfg=SHORT, buckets=BUCKETS, chunk=20)
+
+
+@pytest.fixture(scope="module")
+def params(space):
+    return space.sample(np.random.default_rng(42), 6)
+
+
+def test_reward_on_a_constructed_case():
+    # 0.2 m forward, 0.1 m sideways, fell: 1·0.2 − 0.2·0.1 − 0.5
+    assert reward.reward(0.2, -0.1, 1.0) == pytest.approx(-0.32)
+    assert reward.reward(0.1, 0.05, 0.0) == pytest.approx(0.09)
+
+
+def test_fall_check_height_and_tilt():
+    upright = np.array([1.0, 0, 0, 0])
+    tilted = np.array([np.cos(0.5), np.sin(0.5), 0, 0])  # 57° about x
+    assert not reward.is_fallen(np.array([0, 0, 0.32]), upright)
+    assert reward.is_fallen(np.array([0, 0, 0.15]), upright)
+    assert reward.is_fallen(np.array([0, 0, 0.32]), tilted)
+
+
+def test_evaluator_result_fields_and_shapes(mjx_short, params):
+    res = mjx_short(params)
+    for name, v in res.as_dict().items():
+        assert v.shape == (len(params),), name
+    assert np.all(np.isfinite(res.reward))
+    assert np.all((res.steps >= 1) & (res.steps <= SHORT.horizon))
+    expected = reward.reward(res.dx, res.dy, res.fell.astype(float))
+    np.testing.assert_allclose(res.reward, expected, rtol=1e-6, atol=1e-7)
+
+
+def test_batched_equals_single_rollouts(mjx_short, params):
+    """A candidate's result is the same alone or with others (padding and bucket included)."""
+    batch = mjx_short(params)
+    for i in range(len(params)):
+        one = mjx_short(params[i])
+        assert one.steps[0] == batch.steps[i]
+        np.testing.assert_allclose(one.reward[0], batch.reward[i], atol=1e-5)
+
+
+def test_same_input_same_output(mjx_short, params):
+    a, b = mjx_short(params), mjx_short(params)
+    np.testing.assert_array_equal(a.reward, b.reward)
+    np.testing.assert_array_equal(a.steps, b.steps)
+
+
+def test_nan_parameters_rejected_naming_the_value(mjx_short, params):
+    bad = params.copy()
+    bad[2, 7] = np.nan
+    with pytest.raises(ValueError, match="row 2: BIAS2 = nan"):
+        mjx_short(bad)
+
+
+def test_wrong_shape_rejected(mjx_short):
+    with pytest.raises(ValueError):
+        mjx_short(np.zeros((3, 9)))
+
+
+def test_unknown_backend_named():
+    with pytest.raises(ValueError, match="'bullet'"):
+        Evaluator(backend="bullet")
+
+
+def _exploding_model():
+    m = load_model()
+    m.actuator_gainprm[:, 0] = 1e7  # servos far too stiff for a 5 ms step, undamped
+    m.actuator_biasprm[:, 1] = -1e7
+    m.actuator_forcerange[:] *= 1e7
+    m.dof_damping[:] = 0
+    m.dof_armature[:] = 1e-6
+    return m
+
+
+@pytest.mark.parametrize("backend", ["mjx", "native"])
+def test_divergence_is_a_flagged_fall_with_finite_reward(backend, params):
+    ev = Evaluator(
+        backend=backend, model=_exploding_model(), cfg=WalkConfig(horizon=20), buckets=(4,)
+    )
+    res = ev(params[:3])
+    assert res.diverged.all() and res.fell.all()
+    assert np.all(np.isfinite(res.reward))
+    assert np.all(res.reward <= reward.K_P + 0.05)  # the fall penalty, not an explosion's dx
+
+
+def test_mjx_and_native_agree_on_a_short_horizon(space, params):
+    """Over the first 0.2 s (float32 MJX vs float64 C) rewards agree to 0.1 mm. Later the gaits'
+    contacts make round-off grow: measured on 16 random sets, max |Δreward| was 1e-6 at 20
+    steps, 1e-3 at 40 and 1e-2 at 60 (medians 2e-8, 3e-6, 1e-3)."""
+    kw = dict(space=space, cfg=WalkConfig(horizon=20), buckets=BUCKETS, chunk=20)
+    a = Evaluator(backend="mjx", **kw)(params)
+    b = Evaluator(backend="native", **kw)(params)
+    np.testing.assert_allclose(a.reward, b.reward, atol=1e-4)
+    np.testing.assert_array_equal(a.fell, b.fell)
+
+
+def test_mjx_and_native_agree_on_falls_over_the_full_horizon(space):
+    """Fall / no-fall agreement over 6 s on random candidates. Falls are chaotic (float32 vs
+    float64 round-off grows), so agreement is a rate; it is printed for the record."""
+    x = space.sample(np.random.default_rng(7), 16)
+    kw = dict(space=space, buckets=(16,), chunk=100)
+    a = Evaluator(backend="mjx", **kw)(x)
+    b = Evaluator(backend="native", **kw)(x)
+    rate = float((a.fell == b.fell).mean())
+    print(f"MJX-native fall agreement over 600 steps: {rate:.2f} of {len(x)}")
+    assert rate >= 0.8
+
+
+def test_no_recompile_within_a_bucket(mjx_short, params):
+    mjx_short(params[:3])  # warm: bucket 4
+    sizes = {n: f._cache_size() for n, f in mjx_short._runs.items()}
+    mjx_short(params[:4])  # same bucket, other rows
+    mjx_short(params[1:2])  # one row: same bucket
+    assert {n: f._cache_size() for n, f in mjx_short._runs.items()} == sizes
+
+
+def test_bucket_sizes():
+    assert bucket_size(1, (8, 32)) == 8
+    assert bucket_size(9, (8, 32)) == 32
+    assert bucket_size(100, (8, 32)) == 32  # larger batches are cut into slices of the largest
+
+
+def test_more_rows_than_the_largest_bucket(mjx_short, space):
+    x = space.sample(np.random.default_rng(3), 20)  # 16 + 4
+    res = mjx_short(x)
+    one = mjx_short(x[17])
+    np.testing.assert_allclose(res.reward[17], one.reward[0], atol=1e-5)
+
+
+def test_batch_is_sharded_over_both_cpu_devices():
+    assert jax.device_count() == 2  # conftest asks XLA for two host devices
+
+
+def test_use_cpu_cores_sets_device_count_before_jax_starts():
+    code = (
+        "from mjxcpg.devices import use_cpu_cores; use_cpu_cores(3); "
+        "import jax; print(jax.device_count())"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if k != "XLA_FLAGS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.stdout.split()[-1] == "3", out.stderr[-1000:]
+
+
+def test_trace_matches_the_batch_result(native_short, params):
+    tr = native_short.trace(params[0])
+    res = native_short(params[:1])
+    assert tr.result["steps"] == res.steps[0]
+    assert len(tr.qpos) == res.steps[0] + 1
+    assert tr.targets.shape == (res.steps[0], 12)
