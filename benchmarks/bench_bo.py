@@ -25,7 +25,7 @@ from mjxcpg.algorithms import gp, make
 
 
 def synthetic_reward(U: np.ndarray) -> np.ndarray:
-    """A reward-like function on [0,1]^d: falls (-0.5 - ...) outside a tilted slab, a bump inside."""
+    """Reward-like on [0,1]^d: falls (-0.5 - ...) outside a tilted slab, a walking bump inside."""
     c = np.full(U.shape[1], 0.6)
     walk = 0.25 * np.exp(-np.sum((U - c) ** 2, 1) / 0.3) - 0.05
     slab = np.abs(U[:, 6] + U[:, 7] + U[:, 8] - 1.5) < 0.35
@@ -85,10 +85,14 @@ def main() -> None:
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"n={n} d={d} q={q} repeats={args.repeats} load average={os.getloadavg()}")
     print(f"  refit (warm, {bo.fit_iters_warm} L-BFGS iters): median {fit_med:.2f} s  {fits}")
-    print(f"  propose (GP-BUCB, {bo.n_starts} starts x {bo.n_steps} steps): median {prop_med:.2f} s")
+    print(
+        f"  propose (GP-BUCB, {bo.n_starts} starts x {bo.n_steps} steps): median {prop_med:.2f} s"
+    )
     print(f"  propose all: {[round(p, 2) for p in proposes]}")
     print(f"  total per batch: median {statistics.median(np.add(fits, proposes)):.2f} s")
-    print(f"  NLL after warm refit {nlls[-1]:.2f}; after 200 more L-BFGS iters {float(nll_long):.2f}")
+    print(
+        f"  NLL after warm refit {nlls[-1]:.2f}; after 200 more L-BFGS iters {float(nll_long):.2f}"
+    )
     print(f"  min pairwise distance within a batch: {min(spreads):.3f}")
     print(f"  peak memory (ru_maxrss): {peak_mib:.0f} MiB")
 

@@ -26,7 +26,12 @@ def _startup() -> None:
 
 
 def _walk_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    p.add_argument(
+        "--backend",
+        choices=("auto", "mjx", "native"),
+        default="auto",
+        help="auto: native (MuJoCo C) on a CPU-only host, mjx where JAX sees a GPU",
+    )
     p.add_argument("--horizon", type=int, default=600, help="control steps of 10 ms (600 = 6 s)")
     p.add_argument("--model", type=Path, default=None, help="an MJCF to use instead of NAO's")
 
@@ -104,6 +109,82 @@ def cmd_sweep(args) -> int:
     return run_sweep(args)
 
 
+def _options(pairs: list[str]) -> dict:
+    """--option KEY=VALUE pairs; values are read as JSON where they parse (numbers, true)."""
+    out = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--option expects KEY=VALUE, got {pair!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def make_objective(evaluator):
+    """The search objective: unit-cube points -> walk results, parameters in physical units."""
+
+    def objective(u):
+        x = evaluator.space.from_unit(u)
+        return {**evaluator(x).as_dict(), "params": x}
+
+    return objective
+
+
+def _print_progress(p: dict) -> None:
+    c = p["counts"]
+    tag = " (replayed from disk)" if p["replayed"] else ""
+    print(
+        f"[{p['algorithm']}] {p['done']:5d}/{p['budget']}  best {p['best_reward']:+.3f}  "
+        f"fell(<-0.1) {c[-0.1]:4d}  >=0.07 {c[0.07]:3d}  >=0.1 {c[0.1]:3d}  "
+        f"batch {p['wall_time']:.1f} s{tag}",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def cmd_search(args) -> int:
+    from mjxcpg import algorithms
+    from mjxcpg.metrics import final_counts
+    from mjxcpg.search import run_search
+    from mjxcpg.space import SearchSpace
+
+    space = SearchSpace.default()
+    try:  # bad names and options fail before any model is built
+        algo = algorithms.make(args.algo, space.dim, **_options(args.option))
+    except (ValueError, TypeError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    ev = _evaluator(args, space)
+    try:
+        history = run_search(
+            algo,
+            make_objective(ev),
+            args.budget,
+            args.seed,
+            args.out,
+            resume=args.resume,
+            progress=_print_progress,
+        )
+    except (ValueError, FileExistsError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: every finished batch is in {args.out}; rerun with --resume",
+            file=sys.stderr,
+        )
+        return 130
+    counts = final_counts(history.reward)
+    print(
+        f"{args.algo}: {history.n} evaluations, best {history.reward.max():+.3f}; "
+        f"< -0.1: {counts[-0.1]}, >= 0.07: {counts[0.07]}, >= 0.1: {counts[0.1]}  ({args.out})"
+    )
+    return 0
+
+
 def cmd_bench(args) -> int:
     from mjxcpg.bench import run_bench
 
@@ -139,6 +220,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
     _walk_options(s)
     s.set_defaults(func=cmd_sweep)
+
+    q = sub.add_parser("search", help="run one search algorithm against the walk")
+    q.add_argument("--algo", required=True, help="random, sobol, ga, cmaes, bo, bo-level")
+    q.add_argument("--budget", type=int, default=1200)
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--out", type=Path, required=True, help="run directory (never overwritten)")
+    q.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
+    q.add_argument("--option", action="append", help="algorithm option KEY=VALUE (repeatable)")
+    _walk_options(q)
+    q.set_defaults(func=cmd_search)
 
     b = sub.add_parser("bench", help="rollouts per second, MJX and native")
     b.add_argument("--sizes", default="1,30,300,1200")

@@ -35,6 +35,16 @@ from mjxcpg.robot import load_model
 from mjxcpg.space import SearchSpace
 
 BACKENDS = ("mjx", "native")
+
+
+def auto_backend() -> str:
+    """native on a CPU-only host, mjx where JAX has an accelerator.
+
+    On the 2-core development CPU MuJoCo C steps this model several times faster than MJX
+    (see the README's benchmark table), and it skips fallen robots one by one; MJX wins where
+    thousands of walks run at once on a GPU.
+    """
+    return "native" if jax.default_backend() == "cpu" else "mjx"
 # Bucket sizes: each costs one MJX compile (10-20 s on a 2-core CPU) per program, then is cached.
 # Factors of 4 keep the count small; padding wastes at most 3/4 of a bucket, and that only while
 # the bucket's robots are standing.
@@ -120,7 +130,7 @@ class Evaluator:
     """Evaluates (N, space.dim) physical parameter sets; call it, get Results."""
 
     space: SearchSpace = field(default_factory=SearchSpace.default)
-    backend: str = "mjx"
+    backend: str = "auto"  # "mjx", "native", or "auto" (see auto_backend)
     cfg: rollout.WalkConfig = field(default_factory=rollout.WalkConfig)
     model: mujoco.MjModel | None = None
     buckets: Sequence[int] = DEFAULT_BUCKETS
@@ -128,6 +138,8 @@ class Evaluator:
     nthread: int = 0  # native backend: 0 = all cores
 
     def __post_init__(self):
+        if self.backend == "auto":
+            self.backend = auto_backend()
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown backend {self.backend!r}; choose one of {BACKENDS}")
         if self.chunk < 1:

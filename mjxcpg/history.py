@@ -132,7 +132,9 @@ def _read_batch(path: Path, dim: int, start: int, number: int) -> Batch:
     m = batch.n
     if batch.number != number:
         raise HistoryError(f"{path.name} holds batch {batch.number}")
-    if batch.U.shape != (m, dim) or not np.array_equal(arrays["index"], np.arange(start, start + m)):
+    if batch.U.shape != (m, dim) or not np.array_equal(
+        arrays["index"], np.arange(start, start + m)
+    ):
         raise HistoryError(f"{path.name}: U shape {batch.U.shape} or indices do not follow on")
     if "reward" not in batch.fields:
         raise HistoryError(f"{path.name} has no reward field")

@@ -212,16 +212,16 @@ def run_search(
         n_nonfinite += bad
         told_all.append(told)
         if progress is not None:
-            progress(_progress(algorithm, number, done, budget, told_all, n_nonfinite, wall, replay))
+            progress(_progress(algorithm, done, budget, told_all, n_nonfinite, wall, replay))
     return history
 
 
-def _progress(algorithm, number, done, budget, told_all, n_nonfinite, wall, replay):
+def _progress(algorithm, done, budget, told_all, n_nonfinite, wall, replay):
     rewards = np.concatenate(told_all)
     counts = final_counts(rewards, STANDARD_LINES)
     return {
         "algorithm": algorithm.name,
-        "batch": number - 1,
+        "batch": len(told_all) - 1,
         "done": done,
         "budget": budget,
         "best_reward": float(rewards.max()),

@@ -15,6 +15,8 @@ evosax minimises; the sign flip from reward to fitness lives here, in `to_fitnes
 else in the package.
 """
 
+# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
+
 from __future__ import annotations
 
 import abc
@@ -33,7 +35,7 @@ def to_fitness(reward: Float[Array, " n"]) -> Float[Array, " n"]:
     return -jnp.asarray(reward)
 
 
-def reflect(x: Float[Array, "..."]) -> Float[Array, "..."]:
+def reflect(x: Float[Array, ...]) -> Float[Array, ...]:
     """Fold any real array into [0, 1] by mirror reflection at the faces (a triangle wave)."""
     y = jnp.mod(x, 2.0)
     return jnp.where(y > 1.0, 2.0 - y, y)

@@ -30,6 +30,8 @@ float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enab
 on data padded to a bucket, so `condition`, `fit` and `propose` compile once per bucket.
 """
 
+# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
+
 from __future__ import annotations
 
 import time
@@ -61,18 +63,22 @@ def score(mu, sd, kappa, tau, acquisition: str):
 
 
 @jax.custom_vjp
-def _quad(k: jax.Array, A: jax.Array) -> jax.Array:
-    """Row-wise k A k^T for a symmetric A, whose gradient 2 A k reuses the forward product."""
-    return jnp.sum(k * (k @ A), -1)
+def _quad(k: jax.Array, A: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Row-wise (k A k^T, k A) for a symmetric A; the gradient 2 k A reuses the product.
 
-
-def _quad_fwd(k, A):
+    The second output is for bookkeeping only: its cotangent is ignored.
+    """
     kA = k @ A
     return jnp.sum(k * kA, -1), kA
 
 
+def _quad_fwd(k, A):
+    out = _quad(k, A)
+    return out, out[1]
+
+
 def _quad_bwd(kA, g):
-    return 2.0 * g[:, None] * kA, None
+    return 2.0 * g[0][:, None] * kA, None
 
 
 _quad.defvjp(_quad_fwd, _quad_bwd)
@@ -95,7 +101,14 @@ def propose(
     n_steps: int,
     pool_size: int,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
-    """A GP-BUCB batch of `batch_size` points in the cube, and each point's score, mean and std."""
+    """A GP-BUCB batch of `batch_size` points in the cube, and each point's score, mean and std.
+
+    Point j maximises the acquisition under the posterior variance given the data and the
+    pending points 0..j-1. The variance bookkeeping is the sequential (Gram-Schmidt) form of
+    conditioning on pending points: with c0(x, p) = k(x, p) - k(x, X) K^-1 k(X, p) the
+    covariance given the data and M = c0(P, P) + noise I, the pending set removes
+    c0(x, P) M^-1 c0(P, x) from var(x); M's Cholesky factor grows by one row per point.
+    """
     h = post.hypers
     q = batch_size
     N, d = post.X.shape
@@ -110,25 +123,20 @@ def propose(
     pool, B_pool, mu_pool, var_pool0 = candidates[top], Bc[top], mu_c[top], var_c[top]
 
     def pending_reduction(c, R):
-        """Variance removed by the pending points: c (s, q) prior-to-pending covariances."""
+        """Variance removed by the pending points: c (s, q) data-conditioned covariances."""
         W = jsl.solve_triangular(R, c.T, lower=True)
         return jnp.sum(W * W, 0)
 
     def acq(x, pend):
-        """Scores at x (s, d) given the pending set, and the mean and std behind them."""
+        """Scores at x (s, d) given the pending set; aux: mean, std and k(x, X) K^-1."""
         P, U, R, chosen = pend
         kx = gp.cross_cov(post, x)
         mu = h.mean + kx @ post.alpha
-        var = h.variance - _quad(kx, post.K_inv)
+        quad, kA = _quad(kx, post.K_inv)
         c = (gp.matern52(x, P, h.lengthscale, h.variance) - kx @ U) * chosen
-        var = var - pending_reduction(c, R)
+        var = h.variance - quad - pending_reduction(c, R)
         sd = jnp.sqrt(jnp.maximum(var, 1e-12 * h.variance))
-        return score(mu, sd, kappa, tau, acquisition), (mu, sd)
-
-    def value_and_grad(x, pend):
-        s, vjp, _ = jax.vjp(lambda x: acq(x, pend), x, has_aux=True)
-        (g,) = vjp(jnp.ones_like(s))
-        return s, jnp.nan_to_num(g)
+        return score(mu, sd, kappa, tau, acquisition), (mu, sd, jax.lax.stop_gradient(kA))
 
     opt = optax.adam(lr)
 
@@ -143,27 +151,35 @@ def propose(
         _, idx = jax.lax.top_k(s_pool, n_starts)
         x0 = pool[idx]
 
+        def evaluate(x):
+            s, vjp, aux = jax.vjp(lambda x: acq(x, pend), x, has_aux=True)
+            (g,) = vjp(jnp.ones_like(s))
+            return s, jnp.nan_to_num(g), aux
+
         def step(_, st):
-            x, o, xb, sb = st
-            s, g = value_and_grad(x, pend)
-            better = s > sb
-            xb = jnp.where(better[:, None], x, xb)
-            sb = jnp.where(better, s, sb)
+            # Evaluate at x (keeping the best point visited per start), then move uphill.
+            x, o, best = st
+            s, g, aux = evaluate(x)
+            better = s > best[1]
+            best = jax.tree.map(
+                lambda new, old: jnp.where(better.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
+                (x, s, *aux),
+                best,
+            )
             upd, o = opt.update(-g, o, x)
-            return jnp.clip(x + upd, 0.0, 1.0), o, xb, sb
+            return jnp.clip(x + upd, 0.0, 1.0), o, best
 
-        s0 = jnp.full((n_starts,), -jnp.inf, dtype=x0.dtype)
-        x, _, xb, sb = jax.lax.fori_loop(0, n_steps, step, (x0, opt.init(x0), x0, s0))
-        s_last, _ = acq(x, pend)
-        xb = jnp.where((s_last > sb)[:, None], x, xb)
-        sb = jnp.maximum(s_last, sb)
-        best = jnp.argmax(sb)
-        p = xb[best]
-        _, (mu_p, sd_p) = acq(p[None], pend)
+        # The first evaluation scores the starts; each of the n_steps - 1 others follows a step.
+        s0, g0, aux0 = evaluate(x0)
+        upd, o = opt.update(-g0, opt.init(x0), x0)
+        x = jnp.clip(x0 + upd, 0.0, 1.0)
+        _, _, (xb, sb, mub, sdb, kAb) = jax.lax.fori_loop(1, n_steps, step, (x, o, (x0, s0, *aux0)))
+        b = jnp.argmax(sb)
+        p = xb[b]
 
-        # p becomes pending: its prior-to-pending covariance with everything we track.
+        # p becomes pending: its data-conditioned covariance with everything we track.
         kp = gp.cross_cov(post, p[None])[0]
-        U = U.at[:, j].set(post.K_inv @ kp)
+        U = U.at[:, j].set(kAb[b])  # K^-1 k(X, p)
         P = P.at[j].set(p)
         cP = gp.matern52(P, p[None], h.lengthscale, h.variance)[:, 0] - U.T @ kp
         Cpp = Cpp.at[:, j].set(cP).at[j, :].set(cP)
@@ -171,7 +187,7 @@ def propose(
             gp.matern52(pool, p[None], h.lengthscale, h.variance)[:, 0] - B_pool @ kp
         )
         chosen = chosen.at[j].set(1.0)
-        return (P, U, Cpp, Cpool, chosen), (p, sb[best], mu_p[0], sd_p[0])
+        return (P, U, Cpp, Cpool, chosen), (p, sb[b], mub[b], sdb[b], s0.max())
 
     dt = post.X.dtype
     carry = (
@@ -181,8 +197,8 @@ def propose(
         jnp.zeros((pool_size, q), dt),
         jnp.zeros((q,), dt),
     )
-    _, (X_new, s_new, mu_new, sd_new) = jax.lax.scan(choose, carry, jnp.arange(q))
-    return X_new, {"score": s_new, "mu": mu_new, "sd": sd_new}
+    _, (X_new, s_new, mu_new, sd_new, s_start) = jax.lax.scan(choose, carry, jnp.arange(q))
+    return X_new, {"score": s_new, "mu": mu_new, "sd": sd_new, "start_score": s_start}
 
 
 @struct.dataclass
@@ -213,9 +229,9 @@ class BO(Algorithm):
         n_candidates: int = 4096,
         n_best: int = 32,
         pool_size: int = 512,
-        n_starts: int = 16,
+        n_starts: int = 8,
         n_steps: int = 10,
-        ascent_lr: float = 0.02,
+        ascent_lr: float = 0.05,
         fit_iters_cold: int = 100,
         fit_iters_warm: int = 10,
         bucket: int = 256,
@@ -365,4 +381,3 @@ class BOLevel(BO):
 
     name = "bo-level"
     default_acquisition = "level"
-

@@ -31,6 +31,8 @@ residual, so it adds exactly nothing to the log likelihood (its log 2pi term is 
 nor to any prediction; the code compiles once per bucket, not once per batch.
 """
 
+# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
+
 from __future__ import annotations
 
 import math
@@ -93,7 +95,9 @@ class Hypers:
 def build_model(h: Hypers) -> gpx.gps.ConjugateModel:
     """The GPJax model `Prior(Matern52 ARD, Constant) * Gaussian` with bounded parameters."""
     kernel = gpx.kernels.Matern52(
-        lengthscale=LogBounded(h.lengthscale, low=LENGTHSCALE_BOUNDS[0], high=LENGTHSCALE_BOUNDS[1]),
+        lengthscale=LogBounded(
+            h.lengthscale, low=LENGTHSCALE_BOUNDS[0], high=LENGTHSCALE_BOUNDS[1]
+        ),
         variance=LogBounded(h.variance, low=VARIANCE_BOUNDS[0], high=VARIANCE_BOUNDS[1]),
     )
     prior = gpx.gps.Prior(kernel=kernel, mean_function=gpx.mean_functions.Constant(h.mean))

@@ -1,0 +1,101 @@
+"""Benchmark: rollouts per second for the MJX and native backends (a script, not a test).
+
+Two workloads at each batch size: uniform random sets from the default space (the real mix,
+where most robots fall within a second) and sets that survive the full 6 s (every robot walks
+600 control steps). Both backends run in one process, so their figures share the machine's
+load; compile time is the first call's extra time, reported apart; medians of `--repeats` runs.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def survivors(ev_native, space, n_pool: int = 4000, seed: int = 1) -> np.ndarray:
+    """Parameter sets that stand or walk for the whole horizon (found with the native backend)."""
+    rng = np.random.default_rng(seed)
+    x = space.sample(rng, n_pool)
+    x[:, :6] = space.low[:6] + 0.3 * (x[:, :6] - space.low[:6])  # small gains fall less
+    res = ev_native(x)
+    keep = x[~res.fell]
+    if len(keep) == 0:
+        raise RuntimeError("no surviving parameter sets found for the survivor workload")
+    return keep
+
+
+def _time(ev, x, repeats):
+    t0 = time.perf_counter()
+    ev(x)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = ev(x)
+        times.append(time.perf_counter() - t0)
+    med = float(np.median(times))
+    return {
+        "n": len(x),
+        "median_s": med,
+        "rollouts_per_s": len(x) / med,
+        "compile_s": max(0.0, first - med),
+        "physics_steps_per_s": float(res.steps.sum()) * ev.n_sub / med,
+        "fell_fraction": float(res.fell.mean()),
+    }
+
+
+def run_bench(args) -> int:
+    """The `bench` command."""
+    import jax
+
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.space import SearchSpace
+
+    sizes = [int(s) for s in args.sizes.split(",")]
+    backends = args.backends.split(",")
+    space = SearchSpace.default()
+    evs = {b: Evaluator(space=space, backend=b) for b in backends}
+    native = evs.get("native") or Evaluator(space=space, backend="native")
+    pool = survivors(native, space)
+    rng = np.random.default_rng(0)
+    workloads = {
+        "uniform": space.sample(rng, max(sizes)),
+        "survivors": pool[rng.integers(0, len(pool), max(sizes))],
+    }
+    rows = []
+    for b in backends:
+        for w, xs in workloads.items():
+            for n in sizes:
+                r = _time(evs[b], xs[:n], args.repeats)
+                r.update(backend=b, workload=w)
+                rows.append(r)
+                print(
+                    f"{b:6s} {w:9s} n={n:5d}  {r['rollouts_per_s']:8.1f} rollouts/s  "
+                    f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  compile {r['compile_s']:5.1f} s"
+                    f"  fell {r['fell_fraction']:.0%}",
+                    flush=True,
+                )
+        rows.append({"backend": b, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+    for w in workloads:
+        for n in sizes:
+            pick = {r["backend"]: r for r in rows if r.get("workload") == w and r["n"] == n}
+            if "mjx" in pick and "native" in pick:
+                ratio = pick["mjx"]["rollouts_per_s"] / pick["native"]["rollouts_per_s"]
+                print(f"MJX / native, {w}, n={n}: {ratio:.2f}")
+    meta = {
+        "machine": platform.processor() or platform.machine(),
+        "platform": platform.platform(),
+        "devices": [str(d) for d in jax.devices()],
+        "repeats": args.repeats,
+        "survivor_pool": len(pool),
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,223 @@
+"""Search algorithms: the registry, the shared ask/tell contract, and BO's GP and batch logic."""
+
+from __future__ import annotations
+
+import gpjax as gpx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, reflect
+from mjxcpg.algorithms import bo as bo_module
+from mjxcpg.search import run_search
+
+D = 10
+# Tiny settings so BO runs in seconds; every BO test shares them (and so its compilations).
+TINY_BO = dict(n_init=20, q=5, n_candidates=256, n_best=8, pool_size=32, n_starts=4, n_steps=5)
+TINY = {
+    "random": {"batch_size": 20},
+    "sobol": {"batch_size": 16},
+    "ga": {},
+    "cmaes": {},
+    "bo": TINY_BO,
+    "bo-level": TINY_BO | {"line": -0.15},
+}
+BUDGET = {"random": 100, "sobol": 96, "ga": 150, "cmaes": 150, "bo": 50, "bo-level": 50}
+
+
+def sphere(U: np.ndarray) -> dict[str, np.ndarray]:
+    """A smooth reward on the cube with its maximum 0 at U = 0.65."""
+    return {"reward": -np.sum((U - 0.65) ** 2, axis=1) / U.shape[1]}
+
+
+def test_registry_has_the_reports_algorithms():
+    assert {"random", "sobol", "ga", "cmaes", "bo", "bo-level"} <= set(ALGORITHMS)
+    for name, cls in ALGORITHMS.items():
+        assert cls.name == name
+        assert make(name, 3).dim == 3
+
+
+def test_unknown_algorithm_name_lists_the_valid_ones():
+    with pytest.raises(ValueError, match="unknown algorithm 'nope'.*bo.*cmaes.*ga.*random"):
+        make("nope", D)
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_every_algorithm_improves_on_its_initial_design(name, tmp_path):
+    algo = make(name, D, **TINY[name])
+    history = run_search(algo, sphere, BUDGET[name], seed=0, out_dir=tmp_path / name)
+    first = history.batches[0].fields["reward"]
+    assert history.n == BUDGET[name]
+    assert history.reward.max() > first.max()
+
+
+def test_bo_beats_random_search_at_equal_budget_on_a_smooth_10d_function(tmp_path):
+    for seed in (0, 1):
+        bo = run_search(make("bo", D, **TINY_BO), sphere, 50, seed, tmp_path / f"bo{seed}")
+        rs = run_search(make("random", D, batch_size=10), sphere, 50, seed, tmp_path / f"rs{seed}")
+        assert bo.reward.max() > rs.reward.max()
+
+
+@pytest.mark.parametrize("name", ["ga", "cmaes"])
+def test_ga_and_cmaes_keep_to_the_cube(name, tmp_path):
+    def uphill(U):  # its maximum lies outside the cube, so the search pushes at the faces
+        return {"reward": np.sum(3.0 * U - 1.0, axis=1)}
+
+    history = run_search(make(name, D), uphill, 300, seed=1, out_dir=tmp_path)
+    U = history.U
+    assert U.min() >= 0.0 and U.max() <= 1.0
+    assert U[-30:].mean() > U[:30].mean()  # it did move towards the faces
+
+
+def test_reflect_folds_into_the_cube_by_mirroring():
+    x = jnp.array([-2.3, -0.2, 0.0, 0.4, 1.0, 1.1, 2.5, 3.7])
+    np.testing.assert_allclose(reflect(x), [0.3, 0.2, 0.0, 0.4, 1.0, 0.9, 0.5, 0.3], atol=1e-6)
+
+
+def test_sobol_batches_continue_one_sequence():
+    algo = make("sobol", 3, batch_size=8)
+    state = algo.init(jax.random.key(4))
+    key = jax.random.key(0)
+    a, state = algo.ask(key, state)
+    b, state = algo.ask(key, state)
+    whole = make("sobol", 3, batch_size=16)
+    c, _ = whole.ask(key, whole.init(jax.random.key(4)))
+    np.testing.assert_array_equal(np.concatenate([a, b]), c)
+
+
+def test_bo_schedule_alternates_kappa_and_never_straddles_a_phase():
+    bo = BO(D, n_init=300, q=30)
+    assert bo.phase(300) == (1.0, 50)
+    assert bo.phase(330) == (1.0, 20)  # so the next batch is 20, not 30
+    assert bo.phase(350) == (10.0, 50)
+    assert bo.phase(400) == (1.0, 50)
+    assert make("bo-level", D).phase(1234) == (1.96, 50)
+
+
+def _posterior(n=60, seed=0, dim=D):
+    """A GP fitted to a smooth function, padded to 256, with the test points it was fitted on."""
+    rng = np.random.default_rng(seed)
+    X = rng.random((n, dim))
+    y = np.sin(3 * X[:, 0]) + X[:, 1] ** 2 - 0.5 * X[:, 2]
+    Xp, yp, mask = gp.pad(X, y, 256)
+    ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+    h, _ = gp.fit(gp.Hypers.default(dim), Xp, ys, mask, 30)
+    return gp.condition(h, Xp, ys, mask), X, np.asarray(ys)[:n]
+
+
+def test_masked_likelihood_and_prediction_equal_gpjax_on_unpadded_data():
+    with jax.enable_x64(True):
+        post, X, y = _posterior()
+        model = gp.build_model(post.hypers)
+        data = gpx.Dataset(X=jnp.asarray(X), y=jnp.asarray(y)[:, None])
+        padded = gpx.Dataset(X=post.X, y=jnp.pad(jnp.asarray(y), (0, 256 - len(y)))[:, None])
+        ours = gp.masked_nll(model, padded, post.mask)
+        theirs = -gpx.objectives.conjugate_mll(model, data)  # GPJax adds a 1e-6 jitter
+        np.testing.assert_allclose(ours, theirs, rtol=1e-4)
+        Xs = jax.random.uniform(jax.random.key(1), (7, D), dtype=jnp.float64)
+        np.testing.assert_allclose(
+            gp.matern52(Xs, Xs, post.hypers.lengthscale, post.hypers.variance),
+            model.prior.kernel.gram(Xs).as_matrix(),
+            atol=1e-12,
+        )
+        mu, var = gp.predict(post, Xs)
+        pred = model.condition(data)(Xs, covariance="diagonal")
+        np.testing.assert_allclose(mu, pred.mean, rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(var, jnp.diag(pred.covariance()) - model.prior.jitter, atol=1e-4)
+
+
+@pytest.mark.parametrize("kappa", [1.0, 10.0])
+def test_ucb_gradient_ascent_beats_the_best_sobol_point(kappa):
+    with jax.enable_x64(True):
+        post, X, _ = _posterior()
+        S = jnp.asarray(make("bo", D).candidates(jax.random.key(0), _state(X))[:4096])
+        U, info = bo_module.propose(
+            post, S, kappa, 0.0, 0.05, acquisition="ucb", batch_size=1, n_starts=8,
+            n_steps=20, pool_size=64,
+        )  # fmt: skip
+        mu, var = gp.predict(post, S)
+        best_sobol = jnp.max(mu + kappa * jnp.sqrt(var))
+        np.testing.assert_allclose(info["start_score"][0], best_sobol, rtol=1e-9)
+        assert info["score"][0] > best_sobol + 1e-3
+        mu_u, var_u = gp.predict(post, U)
+        np.testing.assert_allclose(info["score"][0], mu_u[0] + kappa * jnp.sqrt(var_u[0]))
+
+
+def _state(X):
+    return bo_module.State(X=X, y=-np.sum(X**2, 1))
+
+
+@pytest.mark.parametrize("acquisition", ["ucb", "level"])
+def test_gp_bucb_pending_points_reduce_the_variance_and_leave_the_mean(acquisition):
+    """Each point's std equals the exact posterior given data plus earlier points observed at
+    their posterior mean (a hallucination), and the batch spreads out."""
+    with jax.enable_x64(True):
+        post, X, y = _posterior()
+        S = jax.random.uniform(jax.random.key(2), (512, D), dtype=jnp.float64)
+        U, info = bo_module.propose(
+            post, S, 10.0 if acquisition == "ucb" else 1.96, 0.3, 0.05,
+            acquisition=acquisition, batch_size=6, n_starts=4, n_steps=5, pool_size=64,
+        )  # fmt: skip
+        U = np.asarray(U)
+        for j in range(1, len(U)):
+            mu_prev, _ = gp.predict(post, U[:j])
+            Xa = np.concatenate([X, U[:j]])
+            ya = np.concatenate([y, np.asarray(mu_prev)])
+            Xp, yp, mask = gp.pad(Xa, ya, 256)
+            aug = gp.condition(post.hypers, Xp, jnp.asarray(yp), mask)
+            mu_j, var_j = gp.predict(aug, U[j : j + 1])
+            np.testing.assert_allclose(info["sd"][j], np.sqrt(var_j[0]), rtol=1e-5, atol=1e-7)
+            np.testing.assert_allclose(info["mu"][j], mu_j[0], rtol=1e-6, atol=1e-8)
+        dist = np.sqrt(((U[:, None] - U[None]) ** 2).sum(-1))[np.triu_indices(len(U), 1)]
+        assert dist.min() > 0.05
+
+
+def test_gp_fit_at_n_1200_has_no_nan_and_no_cholesky_failure():
+    rng = np.random.default_rng(3)
+    X = rng.random((1200, D))
+    X[600:700] = X[500:600]  # exact duplicates stress the factorisation
+    fell = X[:, 6] + X[:, 7] > 1.0
+    y = np.where(fell, -0.5, 0.2 * np.exp(-np.sum((X - 0.3) ** 2, 1)))  # a fall plateau
+    with jax.enable_x64(True):
+        Xp, yp, mask = gp.pad(X, y, gp.bucket_size(1200, 256))
+        ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+        h, nll = gp.fit(gp.Hypers.default(D), Xp, ys, mask, 5)
+        post = gp.condition(h, Xp, ys, mask)
+        mu, var = gp.predict(post, jnp.asarray(rng.random((100, D))))
+    assert np.isfinite(nll)
+    for a in (*jax.tree.leaves(h), post.K_inv, post.alpha, mu, var):
+        assert np.all(np.isfinite(a))
+    lo, hi = gp.LENGTHSCALE_BOUNDS
+    assert np.all((np.asarray(h.lengthscale) >= lo) & (np.asarray(h.lengthscale) <= hi))
+    assert float(h.noise) >= gp.NOISE_BOUNDS[0]
+
+
+def test_bo_does_not_recompile_between_batches_of_the_same_bucket():
+    bo = make("bo", D, **TINY_BO)
+    state = bo.init(jax.random.key(0))
+    jitted = (bo_module.propose, gp.fit, gp.condition)
+
+    def batch(i, state):
+        U, state = bo.ask(jax.random.key(i), state)
+        return bo.tell(jax.random.key(i), state, U, sphere(U)["reward"])
+
+    for i in range(3):  # initial design, then two BO batches (compiles happen here)
+        state = batch(i, state)
+    sizes = [f._cache_size() for f in jitted]
+    for i in range(3, 6):  # n = 35 .. 50: the same bucket
+        state = batch(i, state)
+    assert [f._cache_size() for f in jitted] == sizes
+
+
+def test_bo_keeps_float64_local_and_rejects_nan():
+    bo = make("bo", D, **TINY_BO)
+    state = bo.init(jax.random.key(0))
+    U, state = bo.ask(jax.random.key(1), state)
+    state = bo.tell(jax.random.key(2), state, U, sphere(U)["reward"])
+    assert state.hypers.lengthscale.dtype == np.float64
+    assert not jax.config.jax_enable_x64
+    assert jnp.zeros(1).dtype == jnp.float32  # the MJX side of the process stays float32
+    U, state = bo.ask(jax.random.key(3), state)
+    with pytest.raises(ValueError, match="non-finite"):
+        bo.tell(jax.random.key(4), state, U, np.full(len(U), np.nan))
