@@ -76,11 +76,13 @@ def run_bench(args) -> int:
                 rows.append(r)
                 print(
                     f"{b:6s} {w:9s} n={n:5d}  {r['rollouts_per_s']:8.1f} rollouts/s  "
-                    f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  compile {r['compile_s']:5.1f} s"
-                    f"  fell {r['fell_fraction']:.0%}",
+                    f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  "
+                    f"compile {r['compile_s']:5.1f} s  fell {r['fell_fraction']:.0%}",
                     flush=True,
                 )
-        rows.append({"backend": b, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+        rows.append(
+            {"backend": b, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+        )
     for w in workloads:
         for n in sizes:
             pick = {r["backend"]: r for r in rows if r.get("workload") == w and r["n"] == n}

@@ -23,6 +23,13 @@ def _startup() -> None:
         "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
     )
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+    # mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend is
+    # absent; that would corrupt `--json` output, so the import happens here, quietly.
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        import mujoco.mjx  # noqa: F401
 
 
 def _walk_options(p: argparse.ArgumentParser) -> None:
@@ -88,8 +95,9 @@ def cmd_evaluate(args) -> int:
         )
         g = res["gait"]
         print(
-            f"gait: lifts L/R {g['lifts'][0]}/{g['lifts'][1]}, alternating {g['alternating']}, "
-            f"slip {max(g['slip']):.3f} m, walking {g['walking']}"
+            f"gait: lifts L/R {g['lifts'][0]}/{g['lifts'][1]}, alternation {g['alternation']:.2f}, "
+            f"travel in the air L/R {g['air_travel'][0]:.0%}/{g['air_travel'][1]:.0%}, "
+            f"walking {g['walking']}"
         )
     if args.render:
         from mjxcpg.render import RenderError, render_walk

@@ -45,6 +45,8 @@ def auto_backend() -> str:
     thousands of walks run at once on a GPU.
     """
     return "native" if jax.default_backend() == "cpu" else "mjx"
+
+
 # Bucket sizes: each costs one MJX compile (10-20 s on a 2-core CPU) per program, then is cached.
 # Factors of 4 keep the count small; padding wastes at most 3/4 of a bucket, and that only while
 # the bucket's robots are standing.
@@ -53,11 +55,13 @@ DEFAULT_CHUNK = 50  # control steps per chunk (0.5 s): survivors are re-bucketed
 
 # The native backend's divergence signal: MuJoCo C resets a simulation whose qpos, qvel or qacc
 # turns bad and counts a warning; mjtWarning indices BADQPOS, BADQVEL, BADQACC.
-_BAD_WARNINGS = np.array([
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-])
+_BAD_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    ]
+)
 
 
 @dataclass
@@ -115,6 +119,11 @@ class Results:
 def live_pad(live: np.ndarray, b: int) -> np.ndarray:
     """Rows `live` padded to length b with copies of the first."""
     return np.concatenate([live, np.repeat(live[:1], b - len(live))])
+
+
+def _take(tree, rows: np.ndarray):
+    """Rows of every leaf of a batched PyTree, on the host."""
+    return jax.tree.map(lambda a: np.asarray(a)[rows], tree)
 
 
 def bucket_size(n: int, buckets: Sequence[int]) -> int:
@@ -229,9 +238,7 @@ class Evaluator:
     def _trace_mjx(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not hasattr(self, "_trajectory"):
             mx, ctl, cfg, n_sub, data0 = self._mx, self.ctl, self.cfg, self.n_sub, self._data0
-            self._trajectory = jax.jit(
-                lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub)
-            )
+            self._trajectory = jax.jit(lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub))
         params = jax.tree.map(lambda a: np.asarray(a)[0], self.space.cpg_params(x))
         qpos, target = self._trajectory(params)
         return np.asarray(qpos), np.asarray(target)
@@ -243,7 +250,7 @@ class Evaluator:
         params = jax.tree.map(np.asarray, self.space.cpg_params(x))
         live = np.arange(len(x))  # candidate rows of x still walking
         b = bucket_size(len(live), self.buckets)
-        p = self._shard(jax.tree.map(lambda a: a[live_pad(live, b)], params))
+        p = self._shard(_take(params, live_pad(live, b)))
         state = self._init(p)
         done = 0
         while True:
@@ -260,9 +267,8 @@ class Evaluator:
             keep = np.flatnonzero(alive)
             live = live[keep]
             b = bucket_size(len(live), self.buckets)
-            sel = live_pad(keep, b)
-            p = self._shard(jax.tree.map(lambda a: a[live_pad(live, b)], params))
-            state = self._shard(jax.tree.map(lambda a: np.asarray(a)[sel], state))
+            p = self._shard(_take(params, live_pad(live, b)))
+            state = self._shard(_take(state, live_pad(keep, b)))
 
     # ----------------------------------------------------------------- native
     def _walk_native(
@@ -322,4 +328,3 @@ class Evaluator:
         out.steps[rows] = steps
         out.dx[rows] = dx
         out.dy[rows] = dy
-

@@ -80,7 +80,7 @@ def analyse(model: mujoco.MjModel, qpos: np.ndarray) -> GaitStats:
     air = heights > LIFT_HEIGHT
     lifts = [_runs(air[:, k], MIN_LIFT_STEPS) for k in range(2)]
     order = [k for _, k in sorted((s, k) for k in range(2) for s, _ in lifts[k])]
-    switches = [a != b for a, b in zip(order, order[1:])]
+    switches = [a != b for a, b in zip(order[:-1], order[1:], strict=True)]
     alternation = float(np.mean(switches)) if switches else 0.0
     t = np.arange(len(qpos) - 1)
     slip, air_travel = [], []

@@ -30,8 +30,11 @@ def summarise(rewards: np.ndarray, fell: np.ndarray) -> dict:
         "at_or_above_0.1": int((rewards >= good).sum()),
         "fraction_at_or_above_0.07": float((rewards >= steady).mean()),
         "fraction_at_or_above_0.1": float((rewards >= good).mean()),
-        "percentiles": dict(zip(["min", "p10", "p25", "p50", "p75", "p90", "p99", "max"],
-                                map(float, q), strict=True)),
+        "percentiles": dict(
+            zip(
+                ["min", "p10", "p25", "p50", "p75", "p90", "p99", "max"], map(float, q), strict=True
+            )
+        ),
     }
 
 
@@ -55,7 +58,9 @@ def run_sweep(args) -> int:
     np.savez(out / "sweep.npz", params=x, names=np.array(ev.space.names), **res.as_dict())
 
     summary = summarise(res.reward, res.fell)
-    summary.update(backend=args.backend, seed=args.seed, wall_s=wall, diverged=int(res.diverged.sum()))
+    summary.update(
+        backend=args.backend, seed=args.seed, wall_s=wall, diverged=int(res.diverged.sum())
+    )
     qualified = np.flatnonzero(res.reward >= STANDARD_LINES[1])
     walkers = []
     for i in qualified[np.argsort(-res.reward[qualified])]:

@@ -6,9 +6,7 @@ from pathlib import Path
 # Two XLA host devices, as the CLI sets up on a 2-core machine, so sharding is exercised.
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 # Compiled MJX programs persist between test runs, outside the repository.
-os.environ.setdefault(
-    "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
-)
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 

@@ -1,0 +1,44 @@
+"""The walking check tells a stepping gait from a shuffle and from standing still."""
+
+import numpy as np
+import pytest
+
+from mjxcpg import gait
+from mjxcpg.evaluator import Evaluator
+
+# Found by `mjxcpg sweep -n 1200 --seed 0 --backend native`: it steps (README frame strip).
+WALKER = [0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211, -0.2239, 0.5038]
+# Reward ≈ 0.2 with both feet on the floor the whole time, sliding forward.
+SHUFFLER = [0.479, 0.238, 0.114, 0.3, 0.273, 0.422, -0.104, 0.369, -0.163, 0.945]
+STILL = [0.01] * 6 + [-0.25, 0.45, -0.2, 1.0]
+
+
+@pytest.fixture(scope="module")
+def native(space):
+    return Evaluator(space=space, backend="native")
+
+
+def _stats(ev, x):
+    tr = ev.trace(np.array(x))
+    return tr, gait.analyse(ev.model, tr.qpos)
+
+
+def test_walker_walks(native):
+    tr, st = _stats(native, WALKER)
+    assert tr.result["reward"] >= 0.1 and not tr.result["fell"]
+    assert st.walking
+    assert min(st.lifts) >= gait.MIN_LIFTS
+
+
+def test_shuffler_is_not_walking(native):
+    tr, st = _stats(native, SHUFFLER)
+    assert tr.result["reward"] >= 0.1
+    assert not st.walking
+    assert max(st.lifts) == 0
+
+
+def test_standing_still_is_not_walking(native):
+    tr, st = _stats(native, STILL)
+    assert not tr.result["fell"]
+    assert abs(tr.result["dx"]) < 0.02
+    assert not st.walking and st.lifts == (0, 0)
