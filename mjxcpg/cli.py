@@ -99,6 +99,18 @@ def cmd_evaluate(args) -> int:
             f"travel in the air L/R {g['air_travel'][0]:.0%}/{g['air_travel'][1]:.0%}, "
             f"walking {g['walking']}"
         )
+    if args.export:
+        from mjxcpg.export import LimitError, write_naoqi
+
+        try:
+            print(f"wrote {write_naoqi(trace, args.export, space)}", file=sys.stderr)
+        except LimitError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+    if args.plot:
+        from mjxcpg.plots import plot_walk
+
+        print(f"wrote {plot_walk(ev.model, trace, args.plot)}", file=sys.stderr)
     if args.render:
         from mjxcpg.render import RenderError, render_walk
 
@@ -193,6 +205,35 @@ def cmd_search(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from mjxcpg.compare import CompareConfig, run_compare
+
+    try:
+        base = CompareConfig.from_toml(args.config) if args.config else CompareConfig()
+        over = {
+            k: v
+            for k, v in {
+                "algos": tuple(args.algos.split(",")) if args.algos else None,
+                "budget": args.budget,
+                "seeds": args.seeds,
+                "backend": args.backend,
+                "horizon": args.horizon,
+            }.items()
+            if v is not None
+        }
+        cfg = CompareConfig(**{**base.to_dict(), **over})
+    except (ValueError, TypeError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return run_compare(cfg, args.out, resume=args.resume)
+
+
+def cmd_show(args) -> int:
+    from mjxcpg.compare import show
+
+    return show(args.dir)
+
+
 def cmd_bench(args) -> int:
     from mjxcpg.bench import run_bench
 
@@ -219,6 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     _walk_options(e)
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")
+    e.add_argument("--plot", type=Path, help="PNG of joint targets, measured angles, feet path")
+    e.add_argument("--export", type=Path, help="NAOqi angleInterpolation JSON of the walk")
     e.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser("sweep", help="uniform random parameter sets: reward distribution")
@@ -228,6 +271,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
     _walk_options(s)
     s.set_defaults(func=cmd_sweep)
+
+    c = sub.add_parser("compare", help="the report's comparison: algorithms x seeds, counts")
+    c.add_argument("--algos", help="comma-separated (default random,ga,bo)")
+    c.add_argument("--budget", type=int, help="evaluations per run (default 1200)")
+    c.add_argument("--seeds", type=int, help="independent repetitions (default 1)")
+    c.add_argument("--backend", choices=("auto", "mjx", "native"))
+    c.add_argument("--horizon", type=int, help="control steps of 10 ms (default 600)")
+    c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
+    c.add_argument("--out", type=Path, default=Path("runs/compare"))
+    c.add_argument("--resume", action="store_true", help="continue an interrupted comparison")
+    c.set_defaults(func=cmd_compare)
+
+    w = sub.add_parser("show", help="reprint the table and redraw the figure of a comparison")
+    w.add_argument("dir", type=Path)
+    w.set_defaults(func=cmd_show)
 
     q = sub.add_parser("search", help="run one search algorithm against the walk")
     q.add_argument("--algo", required=True, help="random, sobol, ga, cmaes, bo, bo-level")

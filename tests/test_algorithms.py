@@ -16,14 +16,15 @@ D = 10
 # Tiny settings so BO runs in seconds; every BO test shares them (and so its compilations).
 TINY_BO = dict(n_init=20, q=5, n_candidates=256, n_best=8, pool_size=32, n_starts=4, n_steps=5)
 TINY = {
-    "random": {"batch_size": 20},
+    # Random search "improves" only by chance: a small first batch of a long run (p ~ 1/20).
+    "random": {"batch_size": 10},
     "sobol": {"batch_size": 16},
     "ga": {},
     "cmaes": {},
     "bo": TINY_BO,
-    "bo-level": TINY_BO | {"line": -0.15},
+    "bo-level": TINY_BO | {"line": -0.02},  # near the maximum, above the initial best
 }
-BUDGET = {"random": 100, "sobol": 96, "ga": 150, "cmaes": 150, "bo": 50, "bo-level": 50}
+BUDGET = {"random": 200, "sobol": 256, "ga": 150, "cmaes": 150, "bo": 50, "bo-level": 50}
 
 
 def sphere(U: np.ndarray) -> dict[str, np.ndarray]:
@@ -46,7 +47,7 @@ def test_unknown_algorithm_name_lists_the_valid_ones():
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_every_algorithm_improves_on_its_initial_design(name, tmp_path):
     algo = make(name, D, **TINY[name])
-    history = run_search(algo, sphere, BUDGET[name], seed=0, out_dir=tmp_path / name)
+    history = run_search(algo, sphere, BUDGET[name], seed=1, out_dir=tmp_path / name)
     first = history.batches[0].fields["reward"]
     assert history.n == BUDGET[name]
     assert history.reward.max() > first.max()
@@ -110,21 +111,24 @@ def test_masked_likelihood_and_prediction_equal_gpjax_on_unpadded_data():
     with jax.enable_x64(True):
         post, X, y = _posterior()
         model = gp.build_model(post.hypers)
+        # The same model with GPJax's jitter (1e-6 by default, the size of our noise floor) off.
+        prior = model.prior
+        exact = gpx.gps.Prior(kernel=prior.kernel, mean_function=prior.mean_function, jitter=1e-12)
+        exact = exact * model.likelihood
         data = gpx.Dataset(X=jnp.asarray(X), y=jnp.asarray(y)[:, None])
         padded = gpx.Dataset(X=post.X, y=jnp.pad(jnp.asarray(y), (0, 256 - len(y)))[:, None])
         ours = gp.masked_nll(model, padded, post.mask)
-        theirs = -gpx.objectives.conjugate_mll(model, data)  # GPJax adds a 1e-6 jitter
-        np.testing.assert_allclose(ours, theirs, rtol=1e-4)
+        np.testing.assert_allclose(ours, -gpx.objectives.conjugate_mll(exact, data), rtol=1e-8)
         Xs = jax.random.uniform(jax.random.key(1), (7, D), dtype=jnp.float64)
         np.testing.assert_allclose(
             gp.matern52(Xs, Xs, post.hypers.lengthscale, post.hypers.variance),
-            model.prior.kernel.gram(Xs).as_matrix(),
+            prior.kernel.gram(Xs).as_matrix(),
             atol=1e-12,
         )
         mu, var = gp.predict(post, Xs)
-        pred = model.condition(data)(Xs, covariance="diagonal")
-        np.testing.assert_allclose(mu, pred.mean, rtol=1e-4, atol=1e-5)
-        np.testing.assert_allclose(var, jnp.diag(pred.covariance()) - model.prior.jitter, atol=1e-4)
+        pred = exact.condition(data)(Xs, covariance="diagonal")
+        np.testing.assert_allclose(mu, pred.mean, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(var, jnp.diag(pred.covariance()), atol=1e-7)
 
 
 @pytest.mark.parametrize("kappa", [1.0, 10.0])

@@ -138,7 +138,8 @@ def propose(
         sd = jnp.sqrt(jnp.maximum(var, 1e-12 * h.variance))
         return score(mu, sd, kappa, tau, acquisition), (mu, sd, jax.lax.stop_gradient(kA))
 
-    opt = optax.adam(lr)
+    # Adam with a cosine-decayed step (lr -> lr/10): long strides first, local refinement last.
+    opt = optax.adam(optax.cosine_decay_schedule(lr, max(n_steps - 1, 1), alpha=0.1))
 
     def choose(carry, j):
         P, U, Cpp, Cpool, chosen = carry
@@ -232,6 +233,7 @@ class BO(Algorithm):
         n_starts: int = 8,
         n_steps: int = 10,
         ascent_lr: float = 0.05,
+        local_std: float = 0.02,
         fit_iters_cold: int = 100,
         fit_iters_warm: int = 10,
         bucket: int = 256,
@@ -253,6 +255,7 @@ class BO(Algorithm):
         self.pool_size = min(int(pool_size), self.n_candidates + self.n_best)
         self.n_starts = min(int(n_starts), self.pool_size)
         self.n_steps, self.ascent_lr = int(n_steps), float(ascent_lr)
+        self.local_std = float(local_std)
         self.fit_iters_cold, self.fit_iters_warm = int(fit_iters_cold), int(fit_iters_warm)
         self.bucket = int(bucket)
 
@@ -271,6 +274,7 @@ class BO(Algorithm):
             "n_starts": self.n_starts,
             "n_steps": self.n_steps,
             "ascent_lr": self.ascent_lr,
+            "local_std": self.local_std,
             "fit_iters_cold": self.fit_iters_cold,
             "fit_iters_warm": self.fit_iters_warm,
             "bucket": self.bucket,
@@ -301,14 +305,21 @@ class BO(Algorithm):
         return Xp, ys, mask, float(y_mean), float(y_std)
 
     def candidates(self, key: jax.Array, state: State) -> np.ndarray:
-        """A fresh scrambled Sobol' set plus the best observed points (fixed count)."""
-        sobol = qmc.Sobol(self.dim, scramble=True, seed=seed_from_key(key))
+        """A fresh scrambled Sobol' set plus jittered copies of the best observed points.
+
+        The copies are jittered (std `local_std`) because an observed point itself has
+        sigma ~ 0: started there, the ascent's first step can overshoot and the start would win,
+        re-proposing a point whose (deterministic) reward is already known.
+        """
+        seed = seed_from_key(key)
+        sobol = qmc.Sobol(self.dim, scramble=True, seed=seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # n not a power of two
             S = sobol.random(self.n_candidates)
         order = np.argsort(-state.y, kind="stable")
         best = state.X[order[np.arange(self.n_best) % len(order)]]
-        return np.concatenate([S, best])
+        noise = np.random.default_rng(seed).normal(scale=self.local_std, size=best.shape)
+        return np.concatenate([S, np.clip(best + noise, 0.0, 1.0)])
 
     def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
         n = len(state.y)

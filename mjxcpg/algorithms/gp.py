@@ -5,8 +5,12 @@ noise, on standardised rewards. The model is a GPJax `ConjugateModel` (`Prior * 
 hyperparameters are `LogBounded`: a sigmoid on the log scale keeps every lengthscale in
 [0.01, 10], the signal variance in [0.05, 20] and the noise variance in [1e-6, 1] (standardised
 units; the floor keeps the Cholesky factor of a 1200-point Gram matrix well conditioned in
-float64). They are fitted by maximum marginal likelihood with `gpx.fit_lbfgs` (optax L-BFGS),
-warm-started from the previous fit.
+float64). They are fitted by maximum a posteriori marginal likelihood with `gpx.fit_lbfgs`
+(optax L-BFGS), warm-started from the previous fit. The lengthscales carry the dimension-scaled
+log-normal prior LogNormal(sqrt(2) + log(d)/2, sqrt(3)) of Hvarfner, Hellsten & Nardi (2024),
+BoTorch's default: negligible at n = 1200, it stops type-II maximum likelihood from overfitting
+a few dozen points in 10-D (some lengthscales at 0.05, others at the bound), which made UCB
+re-propose the incumbent.
 
 Speed. GPJax's own `conjugate_mll` differentiates through the Cholesky factorisation, which on
 this 2-core CPU costs ~0.4 s per gradient at n = 1200 (a 200-step fit took ~75 s). The objective
@@ -168,6 +172,20 @@ def masked_nll(model: gpx.gps.ConjugateModel, data: gpx.Dataset, mask) -> Float[
     return _gaussian_nll(K, r) + 0.5 * jnp.sum(mask) * math.log(2.0 * math.pi)
 
 
+def lengthscale_log_prior(lengthscale: Float[Array, " d"]) -> Float[Array, ""]:
+    """log LogNormal(lengthscale; sqrt(2) + log(d)/2, sqrt(3)), summed (Hvarfner et al., 2024)."""
+    d = lengthscale.shape[-1]
+    loc, scale = math.sqrt(2.0) + 0.5 * math.log(d), math.sqrt(3.0)
+    log_l = jnp.log(lengthscale)
+    z = (log_l - loc) / scale
+    return jnp.sum(-0.5 * z * z - log_l - math.log(scale * math.sqrt(2.0 * math.pi)))
+
+
+def neg_log_posterior(model: gpx.gps.ConjugateModel, data: gpx.Dataset, mask) -> Float[Array, ""]:
+    """The fit's objective: masked NLL minus the lengthscale log prior."""
+    return masked_nll(model, data, mask) - lengthscale_log_prior(hypers_of(model).lengthscale)
+
+
 def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.Array]:
     """(y - mean) / std over the real rows (pads set to 0), with the mean and std used."""
     n = jnp.maximum(jnp.sum(mask), 1.0)
@@ -181,7 +199,7 @@ def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.
 def fit(
     h0: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask, max_iters
 ) -> tuple[Hypers, jax.Array]:
-    """Maximum-marginal-likelihood hyperparameters from `h0` by `gpx.fit_lbfgs`; and the NLL.
+    """MAP hyperparameters from `h0` by `gpx.fit_lbfgs`, and the NLL (no prior) they reach.
 
     L-BFGS (optax, zoom line search) rather than `gpx.fit`'s Adam: a cold fit at n = 300
     needed ~200 Adam steps (irrelevant lengthscales creep to the upper bound) and a warm Adam
@@ -194,17 +212,17 @@ def fit(
     data = gpx.Dataset(X=X, y=y_std[:, None])
     model, _ = gpx.fit_lbfgs(
         model=model0,
-        objective=lambda m, d: masked_nll(m, d, mask),
+        objective=lambda m, d: neg_log_posterior(m, d, mask),
         train_data=data,
         max_iters=max_iters,
         max_linesearch_steps=10,
         safe=False,  # the input checks insist on a Python int max_iters
     )
-    nll, nll0 = masked_nll(model, data, mask), masked_nll(model0, data, mask)
+    loss, loss0 = neg_log_posterior(model, data, mask), neg_log_posterior(model0, data, mask)
     h, h_start = hypers_of(model), hypers_of(model0)
-    ok = jnp.isfinite(nll) & (nll <= nll0) & jnp.all(jnp.isfinite(h.lengthscale))
+    ok = jnp.isfinite(loss) & (loss <= loss0) & jnp.all(jnp.isfinite(h.lengthscale))
     h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, h_start)
-    return h, jnp.where(ok, nll, nll0)
+    return h, masked_nll(build_model(h), data, mask)
 
 
 @struct.dataclass

@@ -1,0 +1,63 @@
+"""Export a walk for a real NAO: the joint trajectory NAOqi's motion interpolation takes.
+
+`ALMotion.angleInterpolation(names, angleLists, timeLists, isAbsolute)` moves each named joint
+through its list of angles (rad) at its list of times (s). The CPG's joint targets of a
+simulated walk are exactly such lists, one sample per control period. Every angle is checked
+against NAO's joint limits before anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from mjxcpg import constants as C
+from mjxcpg.cpg import CPG_JOINTS
+
+
+class LimitError(ValueError):
+    """A joint angle outside NAO's limits."""
+
+
+def check_limits(names, angles: np.ndarray, tol: float = 1e-6) -> None:
+    """Raise LimitError naming the first joint, sample and angle outside NAO's range."""
+    for j, name in enumerate(names):
+        lo, hi = C.JOINT_LIMITS[name]
+        bad = np.flatnonzero((angles[:, j] < lo - tol) | (angles[:, j] > hi + tol))
+        if len(bad):
+            t = bad[0]
+            raise LimitError(
+                f"{name} sample {t}: {angles[t, j]:.4f} rad is outside NAO's [{lo}, {hi}]"
+            )
+
+
+def naoqi_trajectory(trace, space=None) -> dict:
+    """The walk's joint targets as NAOqi angleInterpolation arguments, plus provenance."""
+    angles = np.asarray(trace.targets, dtype=np.float64)
+    if angles.ndim != 2 or angles.shape[1] != len(CPG_JOINTS) or len(angles) == 0:
+        raise ValueError(f"expected targets (T, {len(CPG_JOINTS)}), got {angles.shape}")
+    check_limits(CPG_JOINTS, angles)
+    dt = float(trace.control_dt)
+    times = [round((t + 1) * dt, 6) for t in range(len(angles))]
+    names = space.names if space is not None else [f"p{i}" for i in range(len(trace.params))]
+    return {
+        "format": "naoqi-angleInterpolation/1",
+        "control_period_s": dt,
+        "isAbsolute": True,
+        "names": list(CPG_JOINTS),
+        "angleLists": [[float(a) for a in angles[:, j]] for j in range(len(CPG_JOINTS))],
+        "timeLists": [times for _ in CPG_JOINTS],
+        "joint_limits": {n: list(C.JOINT_LIMITS[n]) for n in CPG_JOINTS},
+        "params": dict(zip(names, map(float, trace.params), strict=True)),
+        "simulated": trace.result,
+        "note": "start from NAO's stand pose (knees bent); the first 0.5 s blend into the gait",
+    }
+
+
+def write_naoqi(trace, path: str | Path, space=None) -> Path:
+    """Write the NAOqi trajectory JSON."""
+    path = Path(path)
+    path.write_text(json.dumps(naoqi_trajectory(trace, space), indent=1))
+    return path

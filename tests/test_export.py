@@ -1,0 +1,46 @@
+"""The NAOqi export: every angle within NAO's limits, times at the control period."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mjxcpg.cpg import CPG_JOINTS
+from mjxcpg.evaluator import Evaluator
+from mjxcpg.export import LimitError, check_limits, naoqi_trajectory, write_naoqi
+from mjxcpg.rollout import WalkConfig
+
+WALKER = [0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211, -0.2239, 0.5038]
+
+
+@pytest.fixture(scope="module")
+def trace(space):
+    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=150))
+    return ev.trace(np.array(WALKER))
+
+
+def test_export_angles_within_limits_and_times_at_control_period(trace, space, tmp_path):
+    path = write_naoqi(trace, tmp_path / "walk.json", space)
+    doc = json.loads(path.read_text())
+    assert doc["names"] == list(CPG_JOINTS)
+    assert doc["control_period_s"] == 0.01
+    for name, angles, times in zip(doc["names"], doc["angleLists"], doc["timeLists"], strict=True):
+        lo, hi = doc["joint_limits"][name]
+        assert lo <= min(angles) and max(angles) <= hi, name
+        assert len(angles) == len(times) == 150
+        np.testing.assert_allclose(np.diff(times), 0.01)
+    assert doc["params"]["GAIN1"] == pytest.approx(WALKER[0])
+
+
+def test_extreme_gains_stay_within_limits(space):
+    """Targets are clipped to NAO's range in the rollout, so the largest gains export too."""
+    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=80))
+    tr = ev.trace(np.array([1.0] * 6 + [-0.6, 0.5, -0.5, 1.0]))
+    naoqi_trajectory(tr, space)  # raises if any angle is outside the limits
+
+
+def test_out_of_limit_angle_is_named():
+    angles = np.zeros((3, len(CPG_JOINTS)))
+    angles[1, CPG_JOINTS.index("LKneePitch")] = 2.5
+    with pytest.raises(LimitError, match="LKneePitch sample 1: 2.5000"):
+        check_limits(CPG_JOINTS, angles)
