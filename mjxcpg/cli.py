@@ -234,6 +234,32 @@ def cmd_show(args) -> int:
     return show(args.dir)
 
 
+def cmd_robustness(args) -> int:
+    from mjxcpg.history import History, HistoryError
+    from mjxcpg.robustness import recheck
+
+    try:
+        h = History.load(args.run)
+    except (HistoryError, FileNotFoundError, OSError) as err:
+        print(f"error: cannot read run {args.run}: {err}", file=sys.stderr)
+        return 2
+    x = h["params"][h.reward >= args.line]
+    if len(x) == 0:
+        print(f"no parameter set in {args.run} reached {args.line}", file=sys.stderr)
+        return 1
+    args.backend = "native"  # per-walk perturbed models run on mujoco.batch
+    out = recheck(_evaluator(args), x, trials=args.trials, seed=args.seed)
+    out["line"], out["n_sets"] = args.line, len(x)
+    path = Path(args.run) / "robustness.json"
+    path.write_text(json.dumps(out, indent=1))
+    print(
+        f"{len(x)} sets >= {args.line}, {args.trials} perturbed walks each: "
+        f"fell {out['fell_fraction']:.1%}, still >= 0.07 {out['fraction_at_or_above_0.07']:.1%}, "
+        f"still >= 0.1 {out['fraction_at_or_above_0.1']:.1%}  (wrote {path})"
+    )
+    return 0
+
+
 def cmd_bench(args) -> int:
     from mjxcpg.bench import run_bench
 
@@ -296,6 +322,15 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--option", action="append", help="algorithm option KEY=VALUE (repeatable)")
     _walk_options(q)
     q.set_defaults(func=cmd_search)
+
+    r = sub.add_parser("robustness", help="re-walk a run's qualified sets on perturbed robots")
+    r.add_argument("run", type=Path, help="a search run directory (mjxcpg search --out)")
+    r.add_argument("--line", type=float, default=0.1, help="re-check the sets at or above this")
+    r.add_argument("--trials", type=int, default=16)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--horizon", type=int, default=600)
+    r.add_argument("--model", type=Path, default=None)
+    r.set_defaults(func=cmd_robustness)
 
     b = sub.add_parser("bench", help="rollouts per second, MJX and native")
     b.add_argument("--sizes", default="1,30,300,1200")

@@ -177,13 +177,13 @@ class Evaluator:
         if len(x) == 0:
             raise ValueError("no parameter sets to evaluate (got an empty batch)")
         out = Results.empty(len(x))
+        if self.backend == "native":  # mujoco.batch takes any number of walks at once
+            self._walk_native(x, np.arange(len(x)), out)
+            return out
         step = self.buckets[-1]
         for start in range(0, len(x), step):  # more than the largest bucket: in slices
             rows = np.arange(start, min(start + step, len(x)))
-            if self.backend == "mjx":
-                self._walk_mjx(x[rows], rows, out)
-            else:
-                self._walk_native(x[rows], rows, out)
+            self._walk_mjx(x[rows], rows, out)
         return out
 
     def trace(self, params: np.ndarray) -> Trace:
@@ -206,6 +206,28 @@ class Evaluator:
             control_dt=self.cfg.control_dt,
             result={f: v[0].item() for f, v in out.as_dict().items()},
         )
+
+    def perturbed(
+        self,
+        params: np.ndarray,
+        fields: dict[str, np.ndarray],
+        qpos_noise: np.ndarray | None = None,
+    ) -> Results:
+        """Walk each row of params on its own perturbed model, in one batch (native backend).
+
+        fields: MjModel field name -> per-row values (N, ...); qpos_noise: (N, nq) added to the
+        stand pose. `mujoco.batch` keeps the per-walk model fields, so the N walks still run as
+        one batched call on all cores.
+        """
+        if self.backend != "native":
+            raise ValueError("perturbed models run on the native backend (backend='native')")
+        x = self.space.validate(np.asarray(params, np.float64))
+        for name, v in fields.items():
+            if len(v) != len(x):
+                raise ValueError(f"field {name} has {len(v)} rows for {len(x)} parameter sets")
+        out = Results.empty(len(x))
+        self._walk_native(x, np.arange(len(x)), out, fields=fields, qpos_noise=qpos_noise)
+        return out
 
     # -------------------------------------------------------------------- MJX
     def _setup_mjx(self):
@@ -272,20 +294,42 @@ class Evaluator:
 
     # ----------------------------------------------------------------- native
     def _walk_native(
-        self, x: np.ndarray, rows: np.ndarray, out: Results, record: list | None = None
+        self,
+        x: np.ndarray,
+        rows: np.ndarray,
+        out: Results,
+        record: list | None = None,
+        fields: dict[str, np.ndarray] | None = None,
+        qpos_noise: np.ndarray | None = None,
     ) -> None:
-        """Walk x on MuJoCo C; with `record`, append (qpos (n, nq), targets (n, 12)) per step."""
+        """Walk x on MuJoCo C; with `record`, append (qpos (n, nq), targets (n, 12)) per step.
+
+        `fields` gives model fields per walk ({"geom_friction": (n, ngeom, 3), ...}) and
+        `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations.
+        """
         n = len(x)
-        b = bucket_size(n, self.buckets)  # the CPG program is compiled per bucket, like MJX's
+        # the CPG program is compiled per padded size: buckets as for MJX, larger batches as they are
+        b = bucket_size(n, self.buckets) if n <= self.buckets[-1] else n
         pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
         params = jax.tree.map(lambda a: np.asarray(a)[pad], self.space.cpg_params(x))
         cpg_state = jax.vmap(lambda _: cpg.init_state())(np.zeros(b))
         m = self.model
         sim = mujoco.batch.Batch(m, n, nthread=self.nthread)
+        for name, values in (fields or {}).items():
+            sim.expand(name)[...] = values
+        if fields:
+            sim.set_const()  # masses feed derived constants (subtree masses, inertias)
         sim.reset(keyframe=m.key(C.STAND_KEYFRAME).id)
         qpos, qvel, ctrl, state = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl"), sim.state
         # outputs are copied out only for fields bound before the call that computes them
         site_xpos = sim.bind("site_xpos")
+        sites = np.asarray(self.ctl.sole_sites)
+        if qpos_noise is not None:
+            qpos += qpos_noise
+            sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+            xy0 = site_xpos[:, sites, :2].mean(axis=1)
+        else:
+            xy0 = np.broadcast_to(self.xy0, (n, 2))
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
         alive = np.ones(n, bool)
         diverged = np.zeros(n, bool)
@@ -318,9 +362,8 @@ class Evaluator:
             fallen = reward.is_fallen(qpos[ids, 0:3], qpos[ids, 3:7])
             alive[ids] = ok & ~fallen
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
-        sites = np.asarray(self.ctl.sole_sites)
         xy = site_xpos[:, sites, :2].mean(axis=1)
-        dx, dy = xy[:, 0] - self.xy0[0], xy[:, 1] - self.xy0[1]
+        dx, dy = xy[:, 0] - xy0[:, 0], xy[:, 1] - xy0[:, 1]
         fell = ~alive
         out.reward[rows] = reward.reward(dx, dy, fell.astype(np.float64))
         out.fell[rows] = fell

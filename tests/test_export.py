@@ -44,3 +44,23 @@ def test_out_of_limit_angle_is_named():
     angles[1, CPG_JOINTS.index("LKneePitch")] = 2.5
     with pytest.raises(LimitError, match="LKneePitch sample 1: 2.5000"):
         check_limits(CPG_JOINTS, angles)
+
+
+def test_robustness_without_perturbation_reproduces_the_nominal_walk(space):
+    from mjxcpg.robustness import Perturbations, recheck
+
+    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=100))
+    x = np.array([WALKER, [0.5] * 6 + [-0.3, 0.25, -0.2, 0.5]])
+    none = Perturbations(friction=(1, 1), mass=(1, 1), kp=(1, 1), pose_std=0.0)
+    out = recheck(ev, x, trials=2, perturbations=none)
+    np.testing.assert_allclose(np.array(out["rewards"]), np.repeat(ev(x).reward[:, None], 2, 1))
+
+
+def test_robustness_perturbations_change_the_walk(space):
+    from mjxcpg.robustness import recheck
+
+    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=100))
+    out = recheck(ev, np.array([WALKER]), trials=4, seed=1)
+    r = np.array(out["rewards"])[0]
+    assert np.all(np.isfinite(r)) and np.ptp(r) > 1e-4
+    assert 0.0 <= out["fraction_at_or_above_0.1"] <= 1.0
