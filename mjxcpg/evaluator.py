@@ -308,7 +308,7 @@ class Evaluator:
         `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations.
         """
         n = len(x)
-        # the CPG program is compiled per padded size: buckets as for MJX, larger batches as they are
+        # the CPG program compiles per padded size: buckets as for MJX, larger batches as is
         b = bucket_size(n, self.buckets) if n <= self.buckets[-1] else n
         pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
         params = jax.tree.map(lambda a: np.asarray(a)[pad], self.space.cpg_params(x))
