@@ -161,6 +161,9 @@ def init(data0: mjx.Data) -> WalkState:
     )
 
 
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "time", "qacc_warmstart")
+
+
 def advance(
     model: mjx.Model,
     params: cpg.CPGParams,
@@ -183,8 +186,13 @@ def advance(
     take = state.alive & finite
     keep = lambda new, old: jnp.where(take, new, old)  # noqa: E731
     fallen = reward.is_fallen(data.qpos[0:3], data.qpos[3:7])
+    # Freeze only the fields the next step starts from; the rest of Data is derived from them in
+    # every step and is recomputed where it is read (`score` runs kinematics). A frozen walk
+    # re-steps the same state each time, so it cannot drift or blow up.
+    old = state.data
+    data = data.replace(**{f: keep(getattr(data, f), getattr(old, f)) for f in _STATE_FIELDS})
     return WalkState(
-        data=jax.tree.map(keep, data, state.data),
+        data=data,
         cpg=jax.tree.map(keep, cpg_state, state.cpg),
         steps=state.steps + take.astype(jnp.int32),
         alive=take & ~fallen,
