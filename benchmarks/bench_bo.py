@@ -59,7 +59,7 @@ def main() -> None:
     print(f"setup (cold fit at n={n - q}, compiles): {time.perf_counter() - t:.1f} s")
     print(f"bucket: n={n} is padded to {gp.bucket_size(n, bo.bucket)}")
 
-    fits, proposes, spreads, nlls = [], [], [], []
+    fits, proposes, spreads, to_data, nlls = [], [], [], [], []
     for r in range(args.repeats + 1):
         k = jax.random.fold_in(key, r)
         X1 = rng.random((q, d))
@@ -74,6 +74,7 @@ def main() -> None:
         fits.append(t1 - t0)
         proposes.append(t2 - t1)
         spreads.append(min_pairwise_distance(U))
+        to_data.append(float(np.sqrt(((U[:, None] - s1.X[None]) ** 2).sum(-1)).min()))
         nlls.append(float(s1.nll))
 
     # How close is a 10-iteration warm refit to a long one?
@@ -93,7 +94,9 @@ def main() -> None:
     print(
         f"  NLL after warm refit {nlls[-1]:.2f}; after 200 more L-BFGS iters {float(nll_long):.2f}"
     )
-    print(f"  min pairwise distance within a batch: {min(spreads):.3f}")
+    kappa = float(s1.last["kappa"])
+    print(f"  kappa={kappa:g} batches: min distance within a batch {min(spreads):.3f}", end="")
+    print(f", from the batch to the data {min(to_data):.3f}")
     print(f"  peak memory (ru_maxrss): {peak_mib:.0f} MiB")
 
 

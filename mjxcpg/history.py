@@ -9,8 +9,10 @@ A batch file holds `U` (m, d) cube points, `index` (m,) global evaluation indice
 the objective returned as `field.<name>` (first axis m; "reward" always, plus e.g. "params",
 "fell", "steps", "dx", "dy", "diverged"), `field.reward_told` (the finite reward the algorithm
 was told), the scalars `number`, `wall_time` (seconds of the objective call), `finished_at`
-(Unix time), `n_nonfinite`, and the algorithm's diagnostics as `diag.<name>` (BO's kappa and
-fitted lengthscales, the GA's best fitness, ...).
+(Unix time), `n_nonfinite`, and the algorithm's diagnostics as `diag.<name>`, taken when the
+batch was asked (BO's kappa, the fitted lengthscales/noise it proposed with and its predicted
+mean/std per point, fit and propose seconds; the GA's best fitness and mutation std; CMA-ES's
+sigma and mean).
 
 Writes are atomic: a batch is written to a temporary name in the same directory, fsynced,
 `os.replace`d onto its final name and the directory fsynced, so a run killed at any moment

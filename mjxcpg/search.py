@@ -1,8 +1,13 @@
-"""The search loop: ask a batch, evaluate it in one objective call, tell, record.
+"""The search loop: ask a batch, evaluate it in one objective call, record it, tell.
 
 `run_search(algorithm, objective, budget, seed, out_dir)` drives any registered algorithm
 (`mjxcpg.algorithms.make`) against an objective `U (n, d) -> {"reward": (n,), ...}` and records
 every evaluation in a `History` on disk after every batch.
+
+Per batch: `ask`; the algorithm's diagnostics (of the state the batch was proposed from: BO's
+kappa, lengthscales and predictions, the GA's best fitness); one objective call; the batch
+file is written (before `tell`, so a failing `tell` cannot lose simulated evaluations); `tell`;
+the `progress` callback.
 
 Keys. `key = jax.random.key(seed)` splits into an init key and a loop key; batch b uses
 `split(fold_in(loop_key, b))` for its ask and tell. The same seed gives the same run.
@@ -29,6 +34,7 @@ proposal per batch), which is small next to the simulations.
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -123,8 +129,6 @@ def _open_history(out_dir: Path, meta: dict[str, Any], resume: bool) -> History:
 
 
 def _json_roundtrip(obj):
-    import json
-
     return json.loads(json.dumps(obj))
 
 

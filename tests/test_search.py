@@ -175,3 +175,18 @@ def test_counts_at_lines_are_cumulative_with_falls_counted_below():
     np.testing.assert_array_equal(counts[0.07], [1, 1, 2, 2, 2, 3])
     np.testing.assert_array_equal(counts[0.1], [0, 0, 1, 1, 1, 2])
     np.testing.assert_array_equal(counts[-0.1], [0, 1, 1, 2, 2, 2])
+
+
+def test_resume_redoes_a_corrupt_trailing_batch_and_ends_as_an_uninterrupted_run(tmp_path):
+    whole = run_search(make("random", D, batch_size=10), walker, 30, 5, tmp_path / "whole")
+    run_search(make("random", D, batch_size=10), walker, 30, 5, tmp_path / "run")
+    last = tmp_path / "run" / "batches" / "batch_000002.npz"
+    last.write_bytes(last.read_bytes()[:100])  # e.g. a partial copy of the run directory
+    again = Killer(walker)
+    with pytest.warns(RuntimeWarning, match="ignoring unreadable trailing batch"):
+        resumed = run_search(
+            make("random", D, batch_size=10), again, 30, 5, tmp_path / "run", resume=True
+        )
+    assert again.calls == 1
+    np.testing.assert_array_equal(resumed.U, whole.U)
+    np.testing.assert_array_equal(History.load(tmp_path / "run").reward, whole.reward)

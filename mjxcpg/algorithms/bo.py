@@ -11,11 +11,20 @@ observation equal to the posterior mean changes nothing but the variance), so la
 the batch are pushed away from earlier ones. q = 50 is one schedule phase; q = 1 is the report's
 sequential loop.
 
-Maximising the acquisition over the cube: score a scrambled Sobol' set (4096 points, plus the
-best observed points) once per batch, keep the `pool_size` best, and for each point of the batch
-run projected Adam ascent (jax.grad + optax, clipped to the cube) from the `n_starts` best pool
-points under the current pending set; the best point visited wins, so the result is never worse
-than the best start (a test checks that it is better than the best Sobol' point).
+Maximising the acquisition over the cube: score a scrambled Sobol' set (4096 points, plus 32
+jittered copies of the best observed points) once per batch, keep the `pool_size` = 512 best,
+and for each point of the batch run projected Adam ascent (jax.grad + optax, clipped to the
+cube, cosine-decayed step 0.05 -> 0.005) from the `n_starts` best pool points under the current
+pending set; the best point visited wins, so a point is never worse than its best start (a test
+checks that it beats the best Sobol' point). 8 starts x 10 evaluations were chosen by
+measurement: on a fitted 10-D GP they reach within ~2-3 % of the batch score of 16 starts x 100
+steps at a tenth of the cost, and 16 starts gave no better batch than 8. The expensive term is
+k(x, X) K^-1 k(X, x); its gradient 2 K^-1 k(X, x) reuses the forward product (`_quad`), so
+each ascent step costs one (starts x N) by (N x N) product.
+
+With kappa = 1 and a near-noiseless GP a batch may cluster tightly around the mean's maximum:
+GP-BUCB only lowers sigma near pending points, and where mu dominates the next point still
+lands close by. That is the method (it exploits), not a bug; kappa = 10 batches spread widely.
 
 Second acquisition, `acquisition="level"` (registered as "bo-level"), for the report's real goal
 of finding many parameter sets above a standard line tau (0.07 by default, reward units): the

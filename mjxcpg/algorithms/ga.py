@@ -18,6 +18,9 @@ rate 0, are for unbounded problems):
 Bounds: a child is *reflected* into the cube (mirror at the faces, `base.reflect`), not clipped,
 so mutations near a face are not piled onto it; the reflected child is what is evaluated and
 what evosax stores (Lamarckian repair).
+
+A generation cut short by the budget is evaluated and recorded but never told (see
+`mjxcpg.search`): selection never sees a partial population.
 """
 
 from __future__ import annotations

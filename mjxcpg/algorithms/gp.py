@@ -12,13 +12,15 @@ BoTorch's default: negligible at n = 1200, it stops type-II maximum likelihood f
 a few dozen points in 10-D (some lengthscales at 0.05, others at the bound), which made UCB
 re-propose the incumbent.
 
-Speed. GPJax's own `conjugate_mll` differentiates through the Cholesky factorisation, which on
-this 2-core CPU costs ~0.4 s per gradient at n = 1200 (a 200-step fit took ~75 s). The objective
-handed to `gpx.fit_lbfgs` here is the same log marginal likelihood (a test holds it equal to
-`gpx.objectives.conjugate_mll`), with the gradient with respect to the Gram matrix written out,
-dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r, so one factorisation and one inverse per step
-(~0.1 s) replace the reverse-mode Cholesky. Prediction uses the same explicit K^-1 so the
-acquisition's variance term is one matrix product per step.
+Speed. GPJax's own `conjugate_mll` builds the Gram matrix pair by pair and differentiates
+through the Cholesky factorisation: measured here at n = 1200, 0.4 s for the value and
+0.7-1.2 s per gradient (DESIGN.md: a 200-step Adam fit took ~75 s). The objective handed to
+`gpx.fit_lbfgs` here is the same log marginal likelihood (a test holds it equal to
+`gpx.objectives.conjugate_mll` to 1e-8), with a vectorised Gram matrix and the gradient with
+respect to it written out, dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r: one factorisation and
+one inverse per evaluation (~0.1-0.2 s at the n = 1280 bucket) instead of reverse-mode
+Cholesky. Prediction uses the same explicit K^-1, so the acquisition's variance term is one
+matrix product.
 
 float64, locally. The GP needs float64 (Gram matrices with a 1e-6 noise floor have condition
 numbers ~1e10), while the MJX rollouts in the same process must stay float32. jax 0.9.2 has a
