@@ -25,8 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg.metrics import counts_at_lines
-from mjxcpg.reward import STANDARD_LINES
+from mjxcpg.metrics import STANDARD_LINES, counts_at_lines
 
 CONFIG_FILE = "config.json"
 LINE_LABELS = {-0.1: "fell (reward < -0.1)", 0.07: "reward >= 0.07", 0.1: "reward >= 0.1"}

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-STANDARD_LINES = (-0.1, 0.07, 0.1)
-FALL_LINE = -0.1
+from mjxcpg.reward import STANDARD_LINES
+
+__all__ = ["STANDARD_LINES", "counts_at_lines", "final_counts"]
 
 
 def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict[float, np.ndarray]:

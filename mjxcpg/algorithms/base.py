@@ -15,8 +15,6 @@ evosax minimises; the sign flip from reward to fitness lives here, in `to_fitnes
 else in the package.
 """
 
-# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
-
 from __future__ import annotations
 
 import abc

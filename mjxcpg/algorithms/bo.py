@@ -39,8 +39,6 @@ float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enab
 on data padded to a bucket, so `condition`, `fit` and `propose` compile once per bucket.
 """
 
-# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
-
 from __future__ import annotations
 
 import time

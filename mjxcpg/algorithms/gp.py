@@ -37,8 +37,6 @@ residual, so it adds exactly nothing to the log likelihood (its log 2pi term is 
 nor to any prediction; the code compiles once per bucket, not once per batch.
 """
 
-# ruff: noqa: F722  (jaxtyping shape strings such as "n d" are not forward references)
-
 from __future__ import annotations
 
 import math
