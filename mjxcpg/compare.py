@@ -119,7 +119,7 @@ def run_compare(cfg: CompareConfig, out: Path, resume: bool = False, evaluator=N
     from mjxcpg.cli import make_objective
 
     objective = make_objective(evaluator)
-    meter = _Progress(len(cfg.algos) * cfg.seeds * cfg.budget)
+    meter = _Progress([a for _ in range(cfg.seeds) for a in cfg.algos], cfg.budget)
     try:
         for seed in range(cfg.seeds):
             for algo in cfg.algos:
@@ -150,35 +150,51 @@ def run_compare(cfg: CompareConfig, out: Path, resume: bool = False, evaluator=N
 
 
 class _Progress:
-    """One status line: algorithm, evaluations done, best, counts, time left (from live batches)."""
+    """One status line: algorithm, evaluations done, best, counts and time left.
 
-    def __init__(self, total: int):
-        self.total, self.before, self.live_evals, self.live_s = total, 0, 0, 0.0
-        self.t0 = time.perf_counter()
-        self.last = self.t0
-        self.seed, self.run_done = 0, 0
+    Time left is estimated per algorithm (BO's model fits make it slower per evaluation than
+    random search or the GA), from live batches only (replayed ones cost no simulation).
+    """
+
+    def __init__(self, runs: list[str], budget: int):
+        self.runs, self.budget = runs, budget  # the algorithm of every run, in order
+        self.rate: dict[str, list[float]] = {}  # algorithm -> [live seconds, live evaluations]
+        self.t0 = self.last = time.perf_counter()
+        self.index, self.seed, self.run_done = -1, 0, 0
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
 
     def start_run(self, seed: int) -> None:
-        self.before += self.run_done
+        self.index += 1
         self.seed, self.run_done = seed, 0
         self.last = time.perf_counter()
 
+    def _per_eval(self, algo: str) -> float:
+        s, n = self.rate.get(algo, (0.0, 0))
+        if n:
+            return s / n
+        known = [v for v in self.rate.values() if v[1]]
+        return sum(v[0] for v in known) / max(sum(v[1] for v in known), 1)
+
     def __call__(self, p: dict) -> None:
         now = time.perf_counter()
+        algo = p["algorithm"]
         if not p["replayed"]:
-            self.live_evals += p["done"] - self.run_done
-            self.live_s += now - self.last
+            r = self.rate.setdefault(algo, [0.0, 0])
+            r[0] += now - self.last
+            r[1] += p["done"] - self.run_done
         self.last, self.run_done = now, p["done"]
-        done = self.before + p["done"]
-        left = self.live_s / max(self.live_evals, 1) * (self.total - done)
+        left = self._per_eval(algo) * (self.budget - p["done"]) + sum(
+            self._per_eval(a) * self.budget for a in self.runs[self.index + 1 :]
+        )
+        done = self.index * self.budget + p["done"]
+        total = len(self.runs) * self.budget
         c = p["counts"]
         print(
-            f"\r[{p['algorithm']:8s} seed {self.seed}] {p['done']:5d}/{p['budget']}  "
+            f"\r[{algo:8s} seed {self.seed}] {p['done']:5d}/{p['budget']}  "
             f"best {p['best_reward']:+.3f}  fell {c[-0.1]:4d}  >=0.07 {c[0.07]:4d}  "
-            f">=0.1 {c[0.1]:4d}  | all {done}/{self.total}, ~{left / 60:.1f} min left   ",
+            f">=0.1 {c[0.1]:4d}  | all {done}/{total}, ~{left / 60:.1f} min left   ",
             end="",
             file=sys.stderr,
             flush=True,
