@@ -69,15 +69,30 @@ def cmd_render_model(args) -> int:
     return 0
 
 
+def _best_of_run(run: Path):
+    """The physical parameters of the best evaluation recorded in a search run directory."""
+    from mjxcpg.history import History
+
+    h = History.load(run)
+    if h.n == 0 or "params" not in h.field_names:
+        raise ValueError(f"{run} holds no evaluated parameter sets")
+    i = int(h.reward.argmax())
+    print(f"best of {run}: evaluation {i}, recorded reward {h.reward[i]:+.4f}", file=sys.stderr)
+    return h["params"][i]
+
+
 def cmd_evaluate(args) -> int:
     from mjxcpg import gait
     from mjxcpg.space import SearchSpace
 
     space = SearchSpace.default()
     try:
-        x = space.parse(args.params)
+        if args.best is not None:
+            x = _best_of_run(args.best)
+        else:
+            x = space.parse(args.params)
         space.validate(x[None])
-    except ValueError as err:
+    except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     ev = _evaluator(args, space)
@@ -278,11 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_render_model)
 
     e = sub.add_parser("evaluate", help="walk one parameter set and print its reward")
-    e.add_argument(
-        "--params",
-        required=True,
-        help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units",
-    )
+    which = e.add_mutually_exclusive_group(required=True)
+    which.add_argument("--params", help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units")
+    which.add_argument("--best", type=Path, help="the best set of a search run directory")
     _walk_options(e)
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")

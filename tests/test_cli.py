@@ -78,3 +78,21 @@ def test_search_budget_zero_is_an_error(tmp_path, capsys):
     args = ["search", "--algo", "random", "--budget", "0", "--out", str(tmp_path / "r")]
     assert main([*args, "--backend", "native"]) == 2
     assert "budget" in capsys.readouterr().err
+
+
+def test_evaluate_best_of_a_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["search", "--algo", "random", "--budget", "10", "--out", str(out)]
+    assert main([*args, "--backend", "native", "--horizon", "20", "--option", "batch_size=5"]) == 0
+    capsys.readouterr()
+    ev = ["evaluate", "--best", str(out), "--backend", "native", "--horizon", "20", "--json"]
+    assert main(ev) == 0
+    from mjxcpg.history import History
+
+    h = History.load(out)
+    assert json.loads(capsys.readouterr().out)["reward"] == pytest.approx(h.reward.max())
+
+
+def test_evaluate_best_of_a_missing_run_names_it(tmp_path, capsys):
+    assert main(["evaluate", "--best", str(tmp_path / "nowhere"), "--backend", "native"]) == 2
+    assert "nowhere" in capsys.readouterr().err
