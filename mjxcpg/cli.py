@@ -14,11 +14,10 @@ from pathlib import Path
 
 
 def _startup() -> None:
-    from mjxcpg.devices import use_cpu_cores
+    from mjxcpg.devices import use_cpu_cores, use_offscreen_gl
 
     use_cpu_cores()
-    if not os.environ.get("DISPLAY"):
-        os.environ.setdefault("MUJOCO_GL", "osmesa")
+    use_offscreen_gl()
     os.environ.setdefault(
         "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
     )

@@ -46,6 +46,21 @@ def use_cpu_cores(n: int | None = None) -> int:
     return n
 
 
+def use_offscreen_gl() -> str | None:
+    """Pick MuJoCo's OpenGL backend for a headless host, before `mujoco` is first imported.
+
+    With no display and no MUJOCO_GL set, choose OSMesa where its library is installed. Where it
+    is not, leave MUJOCO_GL alone: `import mujoco` with MUJOCO_GL=osmesa and no libOSMesa fails
+    outright, which would break everything, not just rendering. Returns the backend in effect.
+    """
+    import ctypes.util
+
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        if ctypes.util.find_library("OSMesa"):
+            os.environ["MUJOCO_GL"] = "osmesa"
+    return os.environ.get("MUJOCO_GL")
+
+
 def batch_sharding():
     """A sharding that splits axis 0 over every local device (and replicates the rest)."""
     import jax

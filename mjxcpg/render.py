@@ -2,7 +2,8 @@
 
 MuJoCo picks its OpenGL backend from MUJOCO_GL when `mujoco` is first imported. On a headless
 machine use `MUJOCO_GL=osmesa` (Debian: `apt-get install libosmesa6`, ≈0.25 s per 320×240 frame
-on a 2-core CPU) or `egl` on a GPU host; the CLI sets osmesa when there is no display.
+on a 2-core CPU) or `egl` on a GPU host; the CLI picks osmesa when there is no display and the
+library is installed (`devices.use_offscreen_gl`).
 Where no backend loads, `RenderError` says so.
 """
 
@@ -20,16 +21,26 @@ class RenderError(RuntimeError):
     """No OpenGL backend could be loaded for offscreen rendering."""
 
 
+# Why rendering failed in this process, once it has. A second attempt to make a GL context
+# after a failed one can abort the whole process (seen with GLFW and no display), so it is
+# never retried.
+_unavailable: str | None = None
+
+
 def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    global _unavailable
+    if _unavailable is not None:
+        raise RenderError(_unavailable)
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as err:  # the GL backends raise a variety of errors
         import os
 
-        raise RenderError(
+        _unavailable = (
             f"offscreen rendering is unavailable (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}):"
             f" {err}. On a headless Linux machine install libosmesa6 and set MUJOCO_GL=osmesa."
-        ) from err
+        )
+        raise RenderError(_unavailable) from err
 
 
 def check_available(model: mujoco.MjModel | None = None) -> None:

@@ -19,13 +19,14 @@
 # Logic lives in the package; this notebook only calls it and plots.
 
 # %%
-# First cell: one XLA host device per CPU core, before anything imports JAX.
+# First cell: one XLA host device per CPU core and an offscreen GL backend, before anything
+# imports JAX or MuJoCo.
 import os
 
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.devices import use_cpu_cores, use_offscreen_gl
 
 use_cpu_cores()
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+use_offscreen_gl()
 
 # %%
 # Parameters (the tests run this notebook with a tiny budget through these variables).

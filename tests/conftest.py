@@ -8,7 +8,9 @@ os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 # Compiled MJX programs persist between test runs, outside the repository.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+from mjxcpg.devices import use_offscreen_gl  # noqa: E402  (imports neither JAX nor MuJoCo)
+
+use_offscreen_gl()  # OSMesa where installed; otherwise the render tests skip with the reason
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
