@@ -35,7 +35,6 @@ JOINTS = HEAD_JOINTS + LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS + LEFT_ARM_JOINTS + RI
 
 # RHipYawPitch has no motor of its own on NAO: one motor drives both hip yaw-pitch joints.
 # The model couples them with a joint equality and puts the single actuator on the left one.
-COUPLED_JOINTS = ("LHipYawPitch", "RHipYawPitch")
 ACTUATED_JOINTS = tuple(j for j in JOINTS if j != "RHipYawPitch")
 
 # Joint limits (rad) and effort (N·m) / velocity (rad/s) limits, from the NAO H25 V5 docs.
@@ -129,9 +128,6 @@ def body_name(link: str, side: str = "") -> str:
 
 
 # Names the reward, the fall check and the renderer read.
-TORSO_BODY = "torso"
-LEFT_FOOT_BODY = body_name("foot", "L")
-RIGHT_FOOT_BODY = body_name("foot", "R")
 LEFT_SOLE_SITE = "l_sole"
 RIGHT_SOLE_SITE = "r_sole"
 LEFT_SOLE_GEOM = "l_sole"
@@ -139,6 +135,3 @@ RIGHT_SOLE_GEOM = "r_sole"
 FLOOR_GEOM = "floor"
 STAND_KEYFRAME = "stand"
 TRACKING_CAMERA = "track"
-
-# Standing straight, the torso origin is this high above the soles (85 + 100 + 102.9 + 45.19 mm).
-TORSO_HEIGHT_STRAIGHT = 0.33309

@@ -192,8 +192,7 @@ class Evaluator:
         out = Results.empty(1)
         frames: list = []
         if self.backend == "mjx":
-            qpos, target = self._trace_mjx(x)
-            self._walk_mjx(x, np.arange(1), out)
+            qpos, target = self._trace_mjx(x, out)
         else:
             self._walk_native(x, np.arange(1), out, record=frames)
             qpos = np.stack([f[0][0] for f in frames])
@@ -257,12 +256,17 @@ class Evaluator:
             )
         return self._runs[n_steps]
 
-    def _trace_mjx(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _trace_mjx(self, x: np.ndarray, out: Results) -> tuple[np.ndarray, np.ndarray]:
+        """One walk in a single scan that keeps its trajectory; its result goes into out[0]."""
         if not hasattr(self, "_trajectory"):
             mx, ctl, cfg, n_sub, data0 = self._mx, self.ctl, self.cfg, self.n_sub, self._data0
-            self._trajectory = jax.jit(lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub))
+            xy0 = jnp.asarray(self.xy0)
+            self._trajectory = jax.jit(
+                lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub, xy0)
+            )
         params = jax.tree.map(lambda a: np.asarray(a)[0], self.space.cpg_params(x))
-        qpos, target = self._trajectory(params)
+        result, qpos, target = self._trajectory(params)
+        out.put(np.arange(1), jax.tree.map(lambda a: np.asarray(a)[None], result), np.arange(1))
         return np.asarray(qpos), np.asarray(target)
 
     def _shard(self, tree):
@@ -342,7 +346,8 @@ class Evaluator:
             hip = np.zeros((b, 2), np.float32)
             hip[:n] = qpos[:, hip_adr]
             cpg_state, target = self._control(params, cpg_state, hip, t)
-            ctrl[ids] = np.asarray(target)[ids]
+            target = np.asarray(target)  # one device-to-host copy per control step
+            ctrl[ids] = target[ids]
             saved = state[ids].copy()
             try:
                 sim.step(ids, nstep=self.n_sub)
@@ -358,7 +363,7 @@ class Evaluator:
                 bad = now_bad.copy()
             steps[ids[ok]] += 1
             if record is not None:
-                record.append((qpos.copy(), np.asarray(target)[:n][:, self.ctl.cpg_act]))
+                record.append((qpos.copy(), target[:n][:, self.ctl.cpg_act]))
             fallen = reward.is_fallen(qpos[ids, 0:3], qpos[ids, 3:7])
             alive[ids] = ok & ~fallen
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)

@@ -59,20 +59,16 @@ def actuator_ids(model: mujoco.MjModel, joints: tuple[str, ...]) -> np.ndarray:
 class RobotIndex:
     """Integer addresses of everything the rollout reads or writes, for one model."""
 
-    cpg_qpos: np.ndarray  # (12,) qpos addresses of the CPG-driven joints, CPG output order
     cpg_act: np.ndarray  # (12,) actuator indices of the same joints
     hip_pitch_qpos: np.ndarray  # (2,) LHipPitch, RHipPitch: the CPG's feedback
-    torso_body: int
     sole_sites: np.ndarray  # (2,) left, right
 
     @classmethod
     def build(cls, model: mujoco.MjModel, cpg_joints: tuple[str, ...]) -> RobotIndex:
         """Resolve names to addresses once."""
         return cls(
-            cpg_qpos=joint_qpos_adr(model, cpg_joints),
             cpg_act=actuator_ids(model, cpg_joints),
             hip_pitch_qpos=joint_qpos_adr(model, ("LHipPitch", "RHipPitch")),
-            torso_body=model.body(C.TORSO_BODY).id,
             sole_sites=np.array(
                 [model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id],
                 dtype=np.int32,

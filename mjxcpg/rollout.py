@@ -265,12 +265,14 @@ def trajectory(
     ctl: Controls,
     cfg: WalkConfig,
     n_sub: int,
-) -> tuple[jax.Array, jax.Array]:
-    """qpos (horizon, nq) after each control step and the CPG targets (horizon, 12) sent."""
+    xy0: jax.Array,
+) -> tuple[WalkResult, jax.Array, jax.Array]:
+    """A whole walk's result, with qpos (horizon, nq) after each control step and the CPG
+    targets (horizon, 12) sent: `rollout` that also keeps the trajectory."""
 
     def body(s, _):
         s = advance(model, params, s, ctl, cfg, n_sub)
         return s, (s.data.qpos, s.data.ctrl[ctl.cpg_act])
 
-    _, (qpos, target) = jax.lax.scan(body, init(data0), None, length=cfg.horizon)
-    return qpos, target
+    state, (qpos, target) = jax.lax.scan(body, init(data0), None, length=cfg.horizon)
+    return score(model, state, xy0, ctl), qpos, target

@@ -167,9 +167,14 @@ def test_use_cpu_cores_sets_device_count_before_jax_starts():
     assert out.stdout.split()[-1] == "3", out.stderr[-1000:]
 
 
-def test_trace_matches_the_batch_result(native_short, params):
-    tr = native_short.trace(params[0])
-    res = native_short(params[:1])
-    assert tr.result["steps"] == res.steps[0]
-    assert len(tr.qpos) == res.steps[0] + 1
-    assert tr.targets.shape == (res.steps[0], 12)
+@pytest.mark.parametrize("name", ["native_short", "mjx_short"])
+def test_trace_matches_the_batch_result(name, params, request):
+    """A traced walk (one scan keeping its trajectory) scores as the batched, chunked one."""
+    ev = request.getfixturevalue(name)
+    for x in params[:3]:
+        tr = ev.trace(x)
+        res = ev(x)
+        assert tr.result["steps"] == res.steps[0]
+        assert tr.result["reward"] == pytest.approx(res.reward[0], abs=1e-5)
+        assert len(tr.qpos) == res.steps[0] + 1
+        assert tr.targets.shape == (res.steps[0], 12)
