@@ -155,15 +155,28 @@ def zero_state() -> CPGState:
     return CPGState(u1=z, v1=z, u2=z, v2=z)
 
 
-def init_state() -> CPGState:
-    """The documented start: pacemaker on its limit cycle (PACEMAKER_START), slaves at rest."""
+# How the network starts. "limit-cycle" (the default): the pacemaker on its cycle, so the gait has
+# a known phase from step 0. "report": the report's kick, the pacemaker's extensor potential
+# negative (u1 = REPORT_KICK, everything else 0), which starts it with a transient.
+CPG_STARTS = ("limit-cycle", "report")
+REPORT_KICK = -0.1
+
+
+def init_state(start: str = "limit-cycle") -> CPGState:
+    """The network's start (`CPG_STARTS`): pacemaker kicked or on its cycle, slaves at rest."""
     # The report starts "y1, y2 negative" so the pacemaker triggers. Taken literally (u1 = u2 < 0)
     # that stays symmetric and settles to a fixed point, as all-zero does: u1 = u2 in every
     # oscillator is invariant. Asymmetry is what matters (u1 = −0.1, u2 = 0 in the pacemaker also
     # works, overshooting 5 % in its first period). Starting on the cycle gives no transient and
     # a known phase. Slaves need no kick: their masters drive them asymmetrically at once, and
     # they are within 3 % of their steady amplitude in the first period.
-    start = [jnp.zeros((N_OSC,), jnp.float32).at[PACEMAKER].set(x) for x in PACEMAKER_START]
+    if start == "limit-cycle":
+        values = PACEMAKER_START
+    elif start == "report":
+        values = (REPORT_KICK, 0.0, 0.0, 0.0)
+    else:
+        raise ValueError(f"unknown CPG start {start!r}; choose one of {CPG_STARTS}")
+    start = [jnp.zeros((N_OSC,), jnp.float32).at[PACEMAKER].set(x) for x in values]
     return CPGState(*start)
 
 

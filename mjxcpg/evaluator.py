@@ -241,7 +241,7 @@ class Evaluator:
 
         def init(p):
             del p  # every walk starts from the same stand pose; p only sets the batch size
-            return rollout.init(data0)
+            return rollout.init(data0, self.cfg)
 
         self._init = jax.jit(jax.vmap(init))
         self._runs = {}  # control steps per chunk -> jitted chunk program
@@ -316,7 +316,7 @@ class Evaluator:
         b = bucket_size(n, self.buckets) if n <= self.buckets[-1] else n
         pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
         params = jax.tree.map(lambda a: np.asarray(a)[pad], self.space.cpg_params(x))
-        cpg_state = jax.vmap(lambda _: cpg.init_state())(np.zeros(b))
+        cpg_state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))
         m = self.model
         sim = mujoco.batch.Batch(m, n, nthread=self.nthread)
         for name, values in (fields or {}).items():

@@ -39,6 +39,7 @@ class WalkConfig:
     horizon: int = 600  # control steps (6 s), the report's cap
     control_dt: float = 0.01  # the report's V-REP step
     ramp_steps: int = 50  # blend from the stand pose into the CPG's targets (see module doc)
+    cpg_start: str = "limit-cycle"  # how the network starts: cpg.CPG_STARTS
 
     def __post_init__(self):
         if self.horizon < 1:
@@ -47,6 +48,10 @@ class WalkConfig:
             raise ValueError(f"ramp_steps must be >= 0, got {self.ramp_steps}")
         if not (self.control_dt > 0):
             raise ValueError(f"control_dt must be positive, got {self.control_dt}")
+        if self.cpg_start not in cpg.CPG_STARTS:
+            raise ValueError(
+                f"unknown cpg_start {self.cpg_start!r}; choose one of {cpg.CPG_STARTS}"
+            )
 
 
 def substeps(model: mujoco.MjModel, cfg: WalkConfig) -> int:
@@ -150,11 +155,11 @@ def stand_data(model: mujoco.MjModel) -> mjx.Data:
     return mjx.put_data(model, d)
 
 
-def init(data0: mjx.Data) -> WalkState:
-    """A walk at the stand pose, with the CPG at its documented start."""
+def init(data0: mjx.Data, cfg: WalkConfig) -> WalkState:
+    """A walk at the stand pose, with the CPG at the configured start."""
     return WalkState(
         data=data0,
-        cpg=cpg.init_state(),
+        cpg=cpg.init_state(cfg.cpg_start),
         steps=jnp.zeros((), jnp.int32),
         alive=jnp.ones((), bool),
         diverged=jnp.zeros((), bool),
@@ -254,7 +259,7 @@ def rollout(
     n_sub: int,
 ) -> WalkResult:
     """A whole walk of one candidate, in one scan (the reference the chunked evaluator matches)."""
-    state = run(model, params, init(data0), ctl, cfg, n_sub, cfg.horizon)
+    state = run(model, params, init(data0, cfg), ctl, cfg, n_sub, cfg.horizon)
     return score(model, state, xy0, ctl)
 
 
@@ -274,5 +279,5 @@ def trajectory(
         s = advance(model, params, s, ctl, cfg, n_sub)
         return s, (s.data.qpos, s.data.ctrl[ctl.cpg_act])
 
-    state, (qpos, target) = jax.lax.scan(body, init(data0), None, length=cfg.horizon)
+    state, (qpos, target) = jax.lax.scan(body, init(data0, cfg), None, length=cfg.horizon)
     return score(model, state, xy0, ctl), qpos, target
