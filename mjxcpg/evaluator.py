@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -141,7 +142,8 @@ class Evaluator:
     space: SearchSpace = field(default_factory=SearchSpace.default)
     backend: str = "auto"  # "mjx", "native", or "auto" (see auto_backend)
     cfg: rollout.WalkConfig = field(default_factory=rollout.WalkConfig)
-    model: mujoco.MjModel | None = None
+    model: mujoco.MjModel | None = None  # an MjModel, or None to load `model_path`
+    model_path: str | Path | None = None  # the MJCF file; None: the packaged NAO model
     buckets: Sequence[int] = DEFAULT_BUCKETS
     chunk: int = DEFAULT_CHUNK
     nthread: int = 0  # native backend: 0 = all cores
@@ -154,7 +156,7 @@ class Evaluator:
         if self.chunk < 1:
             raise ValueError(f"chunk must be at least 1 control step, got {self.chunk}")
         if self.model is None:
-            self.model = load_model()
+            self.model = load_model(self.model_path)
         self.n_sub = rollout.substeps(self.model, self.cfg)
         self.ctl = rollout.Controls.build(self.model)
         self.xy0 = rollout.start_xy(self.model)

@@ -7,6 +7,7 @@ per model so no string lookups happen in a hot path.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ class ModelError(RuntimeError):
 
 def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     """Load the NAO MJCF; a missing or broken file raises ModelError naming the path."""
-    path = Path(path) if path is not None else C.MODEL_XML
+    path = model_path(path)
     if not path.is_file():
         raise ModelError(f"NAO model file not found: {path}")
     try:
@@ -33,6 +34,21 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     if missing:
         raise ModelError(f"{path} is not the NAO model: joints {missing} are missing")
     return model
+
+
+def model_path(path: str | Path | None = None) -> Path:
+    """The model file a walk uses: `path`, or the packaged NAO model when None."""
+    return Path(path) if path is not None else C.MODEL_XML
+
+
+def model_identity(path: str | Path | None = None) -> dict[str, str]:
+    """Name and SHA-256 of a model file: what a run records so walks of two models never mix."""
+    path = model_path(path)
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as err:
+        raise ModelError(f"cannot read NAO model file {path}: {err.strerror}") from err
+    return {"file": path.name, "sha256": digest}
 
 
 def stand_qpos(model: mujoco.MjModel) -> np.ndarray:
