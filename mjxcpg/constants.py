@@ -7,6 +7,8 @@ and the BSD `nao_description` URDF (see the README, "The NAO model").
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "nao"
@@ -37,7 +39,8 @@ JOINTS = HEAD_JOINTS + LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS + LEFT_ARM_JOINTS + RI
 # The model couples them with a joint equality and puts the single actuator on the left one.
 ACTUATED_JOINTS = tuple(j for j in JOINTS if j != "RHipYawPitch")
 
-# Joint limits (rad) and effort (N·m) / velocity (rad/s) limits, from the NAO H25 V5 docs.
+# Joint limits (rad), and NAO's published effort (N·m, the continuous rating in the
+# nao_description URDF) and maximum velocity (rad/s) per joint.
 JOINT_LIMITS: dict[str, tuple[float, float]] = {
     "HeadYaw": (-2.08567, 2.08567),
     "HeadPitch": (-0.671952, 0.514872),
@@ -135,3 +138,123 @@ RIGHT_SOLE_GEOM = "r_sole"
 FLOOR_GEOM = "floor"
 STAND_KEYFRAME = "stand"
 TRACKING_CAMERA = "track"
+
+
+# ---------------------------------------------------------------------------------------------
+# Servos, from NAO's motor data (Aldebaran, "H25 - Motors", NAO V3.3 and later). Every actuator
+# and joint parameter of the servos in assets/nao/nao.xml follows from this table; the XML writes
+# them per default class (one per motor and reduction) and tests/test_model.py checks that the
+# two agree, so neither can drift.
+#
+# A NAO joint is a brushed DC motor behind a gear train, driven by a position loop on its motor
+# board. A voltage-driven DC motor's torque falls linearly with speed: at the joint,
+#     tau <= tau_hold * (1 - omega / omega_0),   tau_hold = eta * N * tau_stall,  omega_0 = w_m / N
+# with N the reduction, eta the gear efficiency, tau_stall and w_m the motor's stall torque and
+# no-load speed. In MuJoCo this is exactly a position actuator whose force is capped at tau_hold
+# (the drive voltage saturating) plus joint damping b = tau_hold / omega_0 (the back-EMF): the
+# unloaded top speed is then omega_0, and |tau + b*omega| <= tau_hold is the motor's envelope.
+
+
+@dataclass(frozen=True)
+class Motor:
+    """A NAO joint motor's data sheet: no-load speed, stall torque, rotor inertia."""
+
+    model: str
+    no_load_rpm: float
+    stall_torque: float  # N m at the motor shaft
+    rotor_inertia: float  # kg m2
+
+
+# Motor data from Aldebaran's motor table (type 1 = legs, type 2 = arms and head). The rotor
+# inertias are the class values of Maxon's RE-max 24 / RE-max 17 (order of 1e-7 / 2e-8 kg m2);
+# through the reduction squared they give the armature, which sets how fast a servo accelerates
+# (a mechanical time constant of a few ms), not how fast it runs.
+MOTORS = {
+    "RE-max 24": Motor("RE-max 24", 8000.0, 0.0595, 8.7e-8),
+    "RE-max 17": Motor("RE-max 17", 11900.0, 0.0151, 2.0e-8),
+}
+
+# Gear efficiency. Aldebaran gives joint stall torques "without the ratio efficiency" and no
+# figure for it; NAO's reductions are multi-stage gear trains, and a gear stage transmits about
+# 90 % (Maxon's gearhead catalogue: 81 % for 2 stages, 73 % for 3, 66 % for 4). We take 0.7 for
+# every joint: 3 to 4 stages.
+GEAR_EFFICIENCY = 0.7
+
+# Position-loop stiffness at NAO stiffness 1.0. NAO's motor boards run a proportional position
+# loop whose output is the motor voltage, and stiffness 1.0 lets it use the full voltage.
+# Aldebaran does not publish the gain; we saturate the drive at a 0.1 rad (5.7 deg) error:
+# kp = tau_hold / 0.1 rad. A 0.3 rad step is then slew-limited at omega_0 for most of its travel,
+# as NAO's joints are at stiffness 1.0.
+SATURATION_ERROR = 0.1
+
+
+@dataclass(frozen=True)
+class Servo:
+    """One joint group's servo: a motor behind a reduction; every derived number is a property."""
+
+    name: str  # the MJCF default class
+    motor: Motor
+    reduction: float
+    efficiency: float = GEAR_EFFICIENCY
+
+    @property
+    def no_load_speed(self) -> float:
+        """Unloaded top speed at the joint (rad/s)."""
+        return self.motor.no_load_rpm * 2.0 * math.pi / 60.0 / self.reduction
+
+    @property
+    def stall_torque(self) -> float:
+        """Stall torque at the joint without gear losses (N m): Aldebaran's joint figure."""
+        return self.motor.stall_torque * self.reduction
+
+    @property
+    def hold_torque(self) -> float:
+        """Torque the servo holds against a locked joint (N m): the actuator's force cap."""
+        return self.efficiency * self.stall_torque
+
+    @property
+    def damping(self) -> float:
+        """Back-EMF damping at the joint (N m s/rad): the motor line's slope."""
+        return self.hold_torque / self.no_load_speed
+
+    @property
+    def kp(self) -> float:
+        """Position gain (N m/rad): full drive at SATURATION_ERROR."""
+        return self.hold_torque / SATURATION_ERROR
+
+    @property
+    def armature(self) -> float:
+        """Rotor inertia reflected through the reduction (kg m2)."""
+        return self.motor.rotor_inertia * self.reduction**2
+
+
+# Aldebaran's reductions: type 1 motor A 201.3, B 130.85; type 2 motor A 150.27, B 173.22,
+# C 50.61 (the wrist).
+SERVOS = {
+    s.name: s
+    for s in (
+        Servo("leg201", MOTORS["RE-max 24"], 201.3),
+        Servo("leg130", MOTORS["RE-max 24"], 130.85),
+        Servo("arm150", MOTORS["RE-max 17"], 150.27),
+        Servo("arm173", MOTORS["RE-max 17"], 173.22),
+        Servo("wrist", MOTORS["RE-max 17"], 50.61),
+    )
+}
+
+# Which servo drives each joint (Aldebaran's motor and reduction per joint).
+_SERVO_OF = {
+    "HeadYaw": "arm150",
+    "HeadPitch": "arm173",
+    "HipYawPitch": "leg201",
+    "HipRoll": "leg201",
+    "HipPitch": "leg130",
+    "KneePitch": "leg130",
+    "AnklePitch": "leg130",
+    "AnkleRoll": "leg201",
+    "ShoulderPitch": "arm150",
+    "ShoulderRoll": "arm173",
+    "ElbowYaw": "arm150",
+    "ElbowRoll": "arm173",
+    "WristYaw": "wrist",
+}
+JOINT_SERVO: dict[str, Servo] = {j: SERVOS[_SERVO_OF[_base(j)]] for j in JOINTS}

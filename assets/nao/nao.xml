@@ -41,29 +41,50 @@
 
   <default>
     <!--
-      Servos. NAO's joints are DC motors behind gearboxes, driven by a position loop on the motor
-      board. damping = back-EMF of a voltage-driven motor, stall torque / no-load speed at the
-      joint: 7.8 N m / 6.4 rad/s = 1.2 for the 130.85:1 leg joints, 12 N m / 4.16 rad/s = 2.9 for
-      the 201.3:1 ones. armature = rotor inertia (Maxon RE-max 17, 8.7e-8 kg m2) times the
-      reduction squared: 1.5e-3 and 3.5e-3 kg m2. kp makes the servo saturate at its effort limit
-      (forcerange) for an error of 0.1 rad, which is how stiff NAO's joints feel at stiffness 1.0.
+      Servos, one default class per motor and reduction; every number below follows from the
+      SERVOS table in mjxcpg/constants.py (NAO's motor data; tests check the two agree):
+        forcerange = hold torque = gear efficiency 0.7 x reduction x motor stall torque
+        damping    = hold torque / no-load speed at the joint (the motor's back-EMF), so the
+                     unloaded top speed is NAO's and |tau + damping*omega| <= hold torque is
+                     the DC motor's torque-speed line
+        kp         = hold torque / 0.1 rad (the drive saturates at a 0.1 rad error)
+        armature   = rotor inertia x reduction^2
+      class    motor      reduction  no-load speed  hold torque
+      leg201   RE-max 24     201.30   4.162 rad/s    8.384 N m
+      leg130   RE-max 24     130.85   6.402 rad/s    5.450 N m
+      arm150   RE-max 17     150.27   8.293 rad/s    1.588 N m
+      arm173   RE-max 17     173.22   7.194 rad/s    1.831 N m
+      wrist    RE-max 17      50.61  24.623 rad/s    0.535 N m
     -->
     <joint limited="true"/>
     <position inheritrange="0"/>
-    <default class="leg130">
-      <joint damping="1.2" armature="0.0015"/>
-    </default>
     <default class="leg201">
-      <joint damping="2.9" armature="0.0035"/>
+      <joint damping="2.0146" armature="0.003525"/>
+      <position kp="83.841" forcerange="-8.3841 8.3841"/>
     </default>
-    <default class="arm">
-      <joint damping="0.3" armature="0.0005"/>
+    <default class="leg130">
+      <joint damping="0.85122" armature="0.00149"/>
+      <position kp="54.499" forcerange="-5.4499 5.4499"/>
     </default>
-    <default class="head">
-      <joint damping="0.3" armature="0.0005"/>
+    <default class="arm150">
+      <joint damping="0.19153" armature="0.0004516"/>
+      <position kp="15.884" forcerange="-1.5884 1.5884"/>
+    </default>
+    <default class="arm173">
+      <joint damping="0.2545" armature="0.0006001"/>
+      <position kp="18.309" forcerange="-1.8309 1.8309"/>
     </default>
     <default class="wrist">
-      <joint damping="0.05" armature="0.0001"/>
+      <joint damping="0.021726" armature="5.123e-05"/>
+      <position kp="5.3495" forcerange="-0.53495 0.53495"/>
+    </default>
+    <!--
+      RHipYawPitch has no motor: NAO's one hip yaw-pitch motor drives both joints, and the joint
+      equality below makes the right one follow the left. The motor's back-EMF and rotor inertia
+      sit once, on LHipYawPitch; giving the follower its own would halve the pair's top speed.
+    -->
+    <default class="follower">
+      <joint damping="0" armature="0"/>
     </default>
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" rgba="0.95 0.95 0.95 1"/>
@@ -100,11 +121,11 @@
       <site name="imu" pos="-0.008 0.006 0.029" size="0.005"/>
       <body name="neck" pos="0 0 0.1265">
         <inertial pos="0 0 -0.02742" mass="0.07842" diaginertia="2.94075e-05 2.94075e-05 1.1763e-05"/>
-        <joint name="HeadYaw" class="head" axis="0 0 1" range="-2.08567 2.08567"/>
+        <joint name="HeadYaw" class="arm150" axis="0 0 1" range="-2.08567 2.08567"/>
         <geom class="visual" type="capsule" fromto="0 0 -0.03 0 0 -0.005" size="0.015" rgba="0.3 0.3 0.3 1"/>
         <body name="head" pos="0 0 0">
           <inertial pos="-0.00112 0 0.05258" mass="0.60533" diaginertia="0.0015789 0.00145279 0.0015789"/>
-          <joint name="HeadPitch" class="head" axis="0 1 0" range="-0.671952 0.514872"/>
+          <joint name="HeadPitch" class="arm173" axis="0 1 0" range="-0.671952 0.514872"/>
           <geom class="visual" type="sphere" size="0.062" pos="0 0 0.055"/>
           <geom class="visual" type="box" size="0.01 0.04 0.012" pos="0.058 0 0.06" rgba="0.2 0.2 0.2 1"/>
         </body>
@@ -142,7 +163,7 @@
       </body>
       <body name="r_pelvis" pos="0 -0.05 -0.085">
         <inertial pos="-0.00781 0.01114 0.02661" mass="0.06981" diaginertia="2.61787e-05 3.54868e-05 1.97795e-05"/>
-        <joint name="RHipYawPitch" class="leg201" axis="0 0.707107 0.707107" range="-1.14529 0.740718"/>
+        <joint name="RHipYawPitch" class="follower" axis="0 0.707107 0.707107" range="-1.14529 0.740718"/>
         <body name="r_hip" pos="0 0 0">
           <inertial pos="-0.01549 -0.00029 -0.00515" mass="0.14053" diaginertia="5.85542e-05 8.66602e-05 8.66602e-05"/>
           <joint name="RHipRoll" class="leg201" axis="1 0 0" range="-0.79046 0.379435"/>
@@ -173,19 +194,19 @@
       </body>
       <body name="l_shoulder" pos="0 0.098 0.1">
         <inertial pos="-0.00165 -0.02663 0.00014" mass="0.09304" diaginertia="3.17887e-05 2.48107e-05 3.17887e-05"/>
-        <joint name="LShoulderPitch" class="arm" axis="0 1 0" range="-2.08567 2.08567"/>
+        <joint name="LShoulderPitch" class="arm150" axis="0 1 0" range="-2.08567 2.08567"/>
         <geom class="visual" type="sphere" size="0.028" rgba="0.3 0.3 0.3 1"/>
         <body name="l_bicep" pos="0 0 0">
           <inertial pos="0.02455 0.00563 0.0033" mass="0.15777" diaginertia="6.57375e-05 0.000164344 0.000164344"/>
-          <joint name="LShoulderRoll" class="arm" axis="0 0 1" range="-0.314159 1.32645"/>
+          <joint name="LShoulderRoll" class="arm173" axis="0 0 1" range="-0.314159 1.32645"/>
           <geom class="visual" type="capsule" fromto="0.02 0 0 0.09 0 0" size="0.025"/>
           <body name="l_elbow" pos="0.105 0.015 0">
             <inertial pos="-0.02744 0 -0.00014" mass="0.06483" diaginertia="9.7245e-06 1.83685e-05 1.83685e-05"/>
-            <joint name="LElbowYaw" class="arm" axis="1 0 0" range="-2.08567 2.08567"/>
+            <joint name="LElbowYaw" class="arm150" axis="1 0 0" range="-2.08567 2.08567"/>
             <geom class="visual" type="sphere" size="0.022" rgba="0.3 0.3 0.3 1"/>
             <body name="l_forearm" pos="0 0 0">
               <inertial pos="0.02556 0.00281 0.00076" mass="0.07761" diaginertia="2.0696e-05 3.3631e-05 3.3631e-05"/>
-              <joint name="LElbowRoll" class="arm" axis="0 0 1" range="-1.54462 -0.0349066"/>
+              <joint name="LElbowRoll" class="arm173" axis="0 0 1" range="-1.54462 -0.0349066"/>
               <geom class="visual" type="capsule" fromto="0 0 0 0.05 0 0" size="0.022"/>
               <body name="l_hand" pos="0.05595 0 0">
                 <inertial pos="0.03434 -0.00088 0.00308" mass="0.18533" diaginertia="6.33211e-05 0.000123553 0.000137453"/>
@@ -198,19 +219,19 @@
       </body>
       <body name="r_shoulder" pos="0 -0.098 0.1">
         <inertial pos="-0.00165 0.02663 0.00014" mass="0.09304" diaginertia="3.17887e-05 2.48107e-05 3.17887e-05"/>
-        <joint name="RShoulderPitch" class="arm" axis="0 1 0" range="-2.08567 2.08567"/>
+        <joint name="RShoulderPitch" class="arm150" axis="0 1 0" range="-2.08567 2.08567"/>
         <geom class="visual" type="sphere" size="0.028" rgba="0.3 0.3 0.3 1"/>
         <body name="r_bicep" pos="0 0 0">
           <inertial pos="0.02455 -0.00563 0.0033" mass="0.15777" diaginertia="6.57375e-05 0.000164344 0.000164344"/>
-          <joint name="RShoulderRoll" class="arm" axis="0 0 1" range="-1.32645 0.314159"/>
+          <joint name="RShoulderRoll" class="arm173" axis="0 0 1" range="-1.32645 0.314159"/>
           <geom class="visual" type="capsule" fromto="0.02 0 0 0.09 0 0" size="0.025"/>
           <body name="r_elbow" pos="0.105 -0.015 0">
             <inertial pos="-0.02744 0 -0.00014" mass="0.06483" diaginertia="9.7245e-06 1.83685e-05 1.83685e-05"/>
-            <joint name="RElbowYaw" class="arm" axis="1 0 0" range="-2.08567 2.08567"/>
+            <joint name="RElbowYaw" class="arm150" axis="1 0 0" range="-2.08567 2.08567"/>
             <geom class="visual" type="sphere" size="0.022" rgba="0.3 0.3 0.3 1"/>
             <body name="r_forearm" pos="0 0 0">
               <inertial pos="0.02556 -0.00281 0.00076" mass="0.07761" diaginertia="2.0696e-05 3.3631e-05 3.3631e-05"/>
-              <joint name="RElbowRoll" class="arm" axis="0 0 1" range="0.0349066 1.54462"/>
+              <joint name="RElbowRoll" class="arm173" axis="0 0 1" range="0.0349066 1.54462"/>
               <geom class="visual" type="capsule" fromto="0 0 0 0.05 0 0" size="0.022"/>
               <body name="r_hand" pos="0.05595 0 0">
                 <inertial pos="0.03434 0.00088 0.00308" mass="0.18533" diaginertia="6.33211e-05 0.000123553 0.000137453"/>
@@ -230,29 +251,29 @@
   </equality>
 
   <actuator>
-    <position name="HeadYaw" joint="HeadYaw" class="head" kp="15.0" forcerange="-1.547 1.547"/>
-    <position name="HeadPitch" joint="HeadPitch" class="head" kp="15.0" forcerange="-1.532 1.532"/>
-    <position name="LHipYawPitch" joint="LHipYawPitch" class="leg201" kp="33.5" forcerange="-3.348 3.348"/>
-    <position name="LHipRoll" joint="LHipRoll" class="leg201" kp="33.5" forcerange="-3.348 3.348"/>
-    <position name="LHipPitch" joint="LHipPitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="LKneePitch" joint="LKneePitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="LAnklePitch" joint="LAnklePitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="LAnkleRoll" joint="LAnkleRoll" class="leg201" kp="33.5" forcerange="-3.348 3.348"/>
-    <position name="RHipRoll" joint="RHipRoll" class="leg201" kp="33.5" forcerange="-3.348 3.348"/>
-    <position name="RHipPitch" joint="RHipPitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="RKneePitch" joint="RKneePitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="RAnklePitch" joint="RAnklePitch" class="leg130" kp="30.0" forcerange="-3.023 3.023"/>
-    <position name="RAnkleRoll" joint="RAnkleRoll" class="leg201" kp="33.5" forcerange="-3.348 3.348"/>
-    <position name="LShoulderPitch" joint="LShoulderPitch" class="arm" kp="13.3" forcerange="-1.329 1.329"/>
-    <position name="LShoulderRoll" joint="LShoulderRoll" class="arm" kp="13.3" forcerange="-1.7835 1.7835"/>
-    <position name="LElbowYaw" joint="LElbowYaw" class="arm" kp="13.3" forcerange="-1.547 1.547"/>
-    <position name="LElbowRoll" joint="LElbowRoll" class="arm" kp="13.3" forcerange="-1.532 1.532"/>
-    <position name="LWristYaw" joint="LWristYaw" class="wrist" kp="4.0" forcerange="-0.4075 0.4075"/>
-    <position name="RShoulderPitch" joint="RShoulderPitch" class="arm" kp="13.3" forcerange="-1.329 1.329"/>
-    <position name="RShoulderRoll" joint="RShoulderRoll" class="arm" kp="13.3" forcerange="-1.7835 1.7835"/>
-    <position name="RElbowYaw" joint="RElbowYaw" class="arm" kp="13.3" forcerange="-1.547 1.547"/>
-    <position name="RElbowRoll" joint="RElbowRoll" class="arm" kp="13.3" forcerange="-1.532 1.532"/>
-    <position name="RWristYaw" joint="RWristYaw" class="wrist" kp="4.0" forcerange="-0.4075 0.4075"/>
+    <position name="HeadYaw" joint="HeadYaw" class="arm150"/>
+    <position name="HeadPitch" joint="HeadPitch" class="arm173"/>
+    <position name="LHipYawPitch" joint="LHipYawPitch" class="leg201"/>
+    <position name="LHipRoll" joint="LHipRoll" class="leg201"/>
+    <position name="LHipPitch" joint="LHipPitch" class="leg130"/>
+    <position name="LKneePitch" joint="LKneePitch" class="leg130"/>
+    <position name="LAnklePitch" joint="LAnklePitch" class="leg130"/>
+    <position name="LAnkleRoll" joint="LAnkleRoll" class="leg201"/>
+    <position name="RHipRoll" joint="RHipRoll" class="leg201"/>
+    <position name="RHipPitch" joint="RHipPitch" class="leg130"/>
+    <position name="RKneePitch" joint="RKneePitch" class="leg130"/>
+    <position name="RAnklePitch" joint="RAnklePitch" class="leg130"/>
+    <position name="RAnkleRoll" joint="RAnkleRoll" class="leg201"/>
+    <position name="LShoulderPitch" joint="LShoulderPitch" class="arm150"/>
+    <position name="LShoulderRoll" joint="LShoulderRoll" class="arm173"/>
+    <position name="LElbowYaw" joint="LElbowYaw" class="arm150"/>
+    <position name="LElbowRoll" joint="LElbowRoll" class="arm173"/>
+    <position name="LWristYaw" joint="LWristYaw" class="wrist"/>
+    <position name="RShoulderPitch" joint="RShoulderPitch" class="arm150"/>
+    <position name="RShoulderRoll" joint="RShoulderRoll" class="arm173"/>
+    <position name="RElbowYaw" joint="RElbowYaw" class="arm150"/>
+    <position name="RElbowRoll" joint="RElbowRoll" class="arm173"/>
+    <position name="RWristYaw" joint="RWristYaw" class="wrist"/>
   </actuator>
   <keyframe>
     <!-- standing pose the CPG starts from: knees bent 0.5 rad, soles flat, arms down -->
