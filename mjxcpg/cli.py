@@ -1,27 +1,34 @@
-"""The `mjxcpg` command line.
+"""The `mjxcpg` command line: the package's one error boundary.
 
 Start-up order matters: XLA reads its device count and MuJoCo its GL backend when first
-imported, so `main` sets both before importing anything that imports JAX or MuJoCo.
+imported, so `main` sets both (and the compilation cache) before importing anything that
+imports JAX or MuJoCo.
+
+Every command checks everything it is given before any work starts, and the library raises
+typed errors (`errors.py`, `robot.ModelError`, `render.RenderError`); `main` alone turns them
+into one line on stderr, `mjxcpg: error: <message naming the bad value>`, and exit code 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
+EXIT_OK, EXIT_NOTHING, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
+PROG = "mjxcpg"
 
-def _startup() -> None:
+
+def _startup(quiet: bool = True) -> None:
+    from mjxcpg import cache
     from mjxcpg.devices import use_cpu_cores, use_offscreen_gl
 
     use_cpu_cores()
     use_offscreen_gl()
-    os.environ.setdefault(
-        "JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax")
-    )
-    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+    cache.configure()
+    if quiet:
+        cache.quiet_loader()
     # mujoco.mjx prints "Failed to import warp" to stdout when the optional Warp backend is
     # absent; that would corrupt `--json` output, so the import happens here, quietly.
     import contextlib
@@ -31,69 +38,141 @@ def _startup() -> None:
         import mujoco.mjx  # noqa: F401
 
 
-def _walk_options(p: argparse.ArgumentParser) -> None:
+def _say(*lines: str) -> None:
+    """Progress and file notes go to stderr, so stdout carries only results (--json)."""
+    for line in lines:
+        print(line, file=sys.stderr, flush=True)
+
+
+# ------------------------------------------------------------------ argument types
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def _positive(text: str) -> int:
+    value = _int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    from mjxcpg.checks import SEED_MAX
+
+    value = _int(text)
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, {SEED_MAX}], got {value}")
+    return value
+
+
+def _finite(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _positive_list(text: str) -> list[int]:
+    parts = [p.strip() for p in text.split(",")]
+    if not text.strip() or any(not p for p in parts):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated positive integers, got {text!r}"
+        )
+    return [_positive(p) for p in parts]
+
+
+def _names(text: str) -> list[str]:
+    parts = [p.strip() for p in text.split(",")]
+    if not text.strip() or any(not p for p in parts):
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    if len(set(parts)) != len(parts):
+        raise argparse.ArgumentTypeError(f"a name is given twice in {text!r}")
+    return parts
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is raised (one line from `main`), not printed and exited."""
+
+    def error(self, message: str):
+        from mjxcpg.errors import UsageError
+
+        command = self.prog.removeprefix(PROG).strip()
+        raise UsageError(f"{command}: {message}" if command else message)
+
+
+def _walk_options(p: argparse.ArgumentParser, defaults: bool = True, backend: bool = True) -> None:
+    from mjxcpg.objective import backend_names, default_walk
+
+    walk = default_walk()
+    if backend:
+        p.add_argument(
+            "--backend",
+            choices=backend_names(),
+            default="auto" if defaults else None,
+            help="auto: native (MuJoCo C) on a CPU-only host, mjx where JAX sees a GPU",
+        )
     p.add_argument(
-        "--backend",
-        choices=("auto", "mjx", "native"),
-        default="auto",
-        help="auto: native (MuJoCo C) on a CPU-only host, mjx where JAX sees a GPU",
+        "--horizon",
+        type=_positive,
+        default=walk.horizon if defaults else None,
+        help=f"control steps of {walk.control_dt * 1000:g} ms "
+        f"(default {walk.horizon} = {walk.horizon * walk.control_dt:g} s)",
     )
-    p.add_argument("--horizon", type=int, default=600, help="control steps of 10 ms (600 = 6 s)")
-    p.add_argument("--model", type=Path, default=None, help="an MJCF to use instead of NAO's")
+    p.add_argument("--model", type=Path, default=None, help="an MJCF file instead of NAO's")
 
 
 def _evaluator(args, space=None):
-    from mjxcpg.evaluator import Evaluator
-    from mjxcpg.robot import load_model
-    from mjxcpg.rollout import WalkConfig
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.objective import make_evaluator
 
-    return Evaluator(
-        space=space or SearchSpace.default(),
-        backend=args.backend,
-        cfg=WalkConfig(horizon=args.horizon),
-        model=load_model(args.model),
-    )
+    return make_evaluator(args.backend, args.horizon, args.model, space)
 
 
+# ------------------------------------------------------------------ commands
 def cmd_render_model(args) -> int:
-    from mjxcpg.render import RenderError, render_model
+    from mjxcpg.checks import out_file
+    from mjxcpg.render import render_model
+    from mjxcpg.robot import load_model
 
-    try:
-        out = render_model(args.out, size=(args.width, args.height))
-    except RenderError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    print(f"wrote {out}")
-    return 0
+    out = out_file(args.out, "image")
+    model = load_model(args.model)
+    _say(f"wrote {render_model(out, model=model, size=(args.width, args.height))}")
+    return EXIT_OK
 
 
 def _best_of_run(run: Path):
     """The physical parameters of the best evaluation recorded in a search run directory."""
+    from mjxcpg.errors import UsageError
     from mjxcpg.history import History
 
     h = History.load(run)
     if h.n == 0 or "params" not in h.field_names:
-        raise ValueError(f"{run} holds no evaluated parameter sets")
-    i = int(h.reward.argmax())
-    print(f"best of {run}: evaluation {i}, recorded reward {h.reward[i]:+.4f}", file=sys.stderr)
+        raise UsageError(f"{run} holds no evaluated parameter sets")
+    i = int(h["reward_told"].argmax())  # the told reward: a NaN is never the best
+    _say(f"best of {run}: evaluation {i}, recorded reward {h.reward[i]:+.4f}")
     return h["params"][i]
 
 
 def cmd_evaluate(args) -> int:
     from mjxcpg import gait
+    from mjxcpg.checks import out_file
+    from mjxcpg.objective import check_model
     from mjxcpg.space import SearchSpace
 
     space = SearchSpace.default()
-    try:
-        if args.best is not None:
-            x = _best_of_run(args.best)
-        else:
-            x = space.parse(args.params)
-        space.validate(x[None])
-    except (ValueError, OSError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    x = _best_of_run(args.best) if args.best is not None else space.parse(args.params)
+    space.validate(x[None])
+    for flag in ("render", "plot", "export"):
+        if getattr(args, flag) is not None:
+            out_file(getattr(args, flag), f"--{flag} file")
+    check_model(args.model)
     ev = _evaluator(args, space)
     trace = ev.trace(x)
     res = dict(trace.result)
@@ -114,42 +193,45 @@ def cmd_evaluate(args) -> int:
             f"walking {g['walking']}"
         )
     if args.export:
-        from mjxcpg.export import LimitError, write_naoqi
+        from mjxcpg.export import fall_note, write_naoqi
 
-        try:
-            print(f"wrote {write_naoqi(trace, args.export, space)}", file=sys.stderr)
-        except LimitError as err:
-            print(f"error: {err}", file=sys.stderr)
-            return 2
+        _say(f"wrote {write_naoqi(trace, args.export, space)}")
+        if note := fall_note(trace):
+            _say(f"note: {note}")
     if args.plot:
         from mjxcpg.plots import plot_walk
 
-        print(f"wrote {plot_walk(ev.model, trace, args.plot)}", file=sys.stderr)
+        _say(f"wrote {plot_walk(ev.model, trace, args.plot)}")
     if args.render:
-        from mjxcpg.render import RenderError, render_walk
+        from mjxcpg.render import render_walk
 
-        try:
-            out = render_walk(ev.model, trace.qpos, args.render, control_dt=trace.control_dt)
-        except RenderError as err:
-            print(f"error: {err}", file=sys.stderr)
-            return 2
-        print(f"wrote {out}", file=sys.stderr)
-    return 0
+        _say(f"wrote {render_walk(ev.model, trace.qpos, args.render, trace.control_dt)}")
+    return EXIT_OK
 
 
 def cmd_sweep(args) -> int:
-    from mjxcpg.sweep import run_sweep
+    from mjxcpg.checks import new_dir
+    from mjxcpg.objective import check_model
+    from mjxcpg.sweep import report, run_sweep
 
-    return run_sweep(args)
+    new_dir(args.out, "sweep directory")
+    check_model(args.model)
+    summary = run_sweep(_evaluator(args), args.n, args.seed, args.out, args.render_best)
+    print("\n".join(report(summary)))
+    return EXIT_OK
 
 
-def _options(pairs: list[str]) -> dict:
+def _options(pairs: list[str] | None) -> dict:
     """--option KEY=VALUE pairs; values are read as JSON where they parse (numbers, true)."""
+    from mjxcpg.errors import UsageError
+
     out = {}
     for pair in pairs or []:
         key, sep, value = pair.partition("=")
         if not sep or not key:
-            raise ValueError(f"--option expects KEY=VALUE, got {pair!r}")
+            raise UsageError(f"--option expects KEY=VALUE, got {pair!r}")
+        if key in out:
+            raise UsageError(f"--option {key} is given twice")
         try:
             out[key] = json.loads(value)
         except json.JSONDecodeError:
@@ -157,40 +239,32 @@ def _options(pairs: list[str]) -> dict:
     return out
 
 
-def make_objective(evaluator):
-    """The search objective: unit-cube points -> walk results, parameters in physical units."""
-
-    def objective(u):
-        x = evaluator.space.from_unit(u)
-        return {**evaluator(x).as_dict(), "params": x}
-
-    return objective
-
-
 def _print_progress(p: dict) -> None:
     c = p["counts"]
     tag = " (replayed from disk)" if p["replayed"] else ""
-    print(
+    _say(
         f"[{p['algorithm']}] {p['done']:5d}/{p['budget']}  best {p['best_reward']:+.3f}  "
         f"fell(<-0.1) {c[-0.1]:4d}  >=0.07 {c[0.07]:3d}  >=0.1 {c[0.1]:3d}  "
-        f"batch {p['wall_time']:.1f} s{tag}",
-        file=sys.stderr,
-        flush=True,
+        f"batch {p['wall_time']:.1f} s{tag}"
     )
 
 
 def cmd_search(args) -> int:
-    from mjxcpg import algorithms
+    from mjxcpg.checks import algorithm, budget_fits
     from mjxcpg.metrics import final_counts
-    from mjxcpg.search import run_search
+    from mjxcpg.objective import check_model, make_objective
+    from mjxcpg.search import check_out_dir, run_search
     from mjxcpg.space import SearchSpace
 
     space = SearchSpace.default()
-    try:  # bad names and options fail before any model is built
-        algo = algorithms.make(args.algo, space.dim, **_options(args.option))
-    except (ValueError, TypeError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    algo = algorithm(args.algo, space.dim, _options(args.option))
+    budget_fits(algo, args.budget)
+    check_out_dir(args.out, args.resume)
+    if args.resume and (args.out / "meta.json").exists():
+        from mjxcpg.history import History
+
+        History.load(args.out)  # a damaged or edited run is refused before the model loads
+    check_model(args.model)
     ev = _evaluator(args, space)
     try:
         history = run_search(
@@ -202,93 +276,145 @@ def cmd_search(args) -> int:
             resume=args.resume,
             progress=_print_progress,
         )
-    except (ValueError, FileExistsError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
-        print(
-            f"interrupted: every finished batch is in {args.out}; rerun with --resume",
-            file=sys.stderr,
-        )
-        return 130
-    counts = final_counts(history.reward)
+        _say(f"interrupted: every finished batch is in {args.out}; rerun with --resume")
+        return EXIT_INTERRUPTED
+    counts = final_counts(history["reward_told"])
     print(
-        f"{args.algo}: {history.n} evaluations, best {history.reward.max():+.3f}; "
+        f"{args.algo}: {history.n} evaluations, best {history['reward_told'].max():+.3f}; "
         f"< -0.1: {counts[-0.1]}, >= 0.07: {counts[0.07]}, >= 0.1: {counts[0.1]}  ({args.out})"
     )
-    return 0
+    return EXIT_OK
+
+
+def _print_shown(shown) -> None:
+    from mjxcpg.compare import format_table
+
+    for d in shown.damaged:
+        _say(f"left out damaged run {d}")
+    print(format_table(shown.rows, shown.cfg))
+    print("wrote " + ", ".join(str(p) for p in shown.paths))
 
 
 def cmd_compare(args) -> int:
-    from mjxcpg.compare import CompareConfig, run_compare
+    from mjxcpg.compare import CompareConfig, check, run_compare
 
+    base = CompareConfig.from_toml(args.config) if args.config else CompareConfig()
+    over = {
+        k: v
+        for k, v in {
+            "algos": tuple(args.algos) if args.algos is not None else None,
+            "budget": args.budget,
+            "seeds": args.seeds,
+            "backend": args.backend,
+            "horizon": args.horizon,
+            "model": str(args.model) if args.model is not None else None,
+        }.items()
+        if v is not None
+    }
+    cfg = CompareConfig(**{**base.to_dict(), **over})
+    check(cfg, args.out, args.resume)
     try:
-        base = CompareConfig.from_toml(args.config) if args.config else CompareConfig()
-        over = {
-            k: v
-            for k, v in {
-                "algos": tuple(args.algos.split(",")) if args.algos else None,
-                "budget": args.budget,
-                "seeds": args.seeds,
-                "backend": args.backend,
-                "horizon": args.horizon,
-            }.items()
-            if v is not None
-        }
-        cfg = CompareConfig(**{**base.to_dict(), **over})
-    except (ValueError, TypeError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    return run_compare(cfg, args.out, resume=args.resume)
+        shown = run_compare(cfg, args.out, resume=args.resume)
+    except KeyboardInterrupt:
+        _say(
+            f"\ninterrupted: every finished batch is in {args.out}; "
+            "rerun the same command with --resume to carry on"
+        )
+        return EXIT_INTERRUPTED
+    _print_shown(shown)
+    return EXIT_OK
 
 
 def cmd_show(args) -> int:
     from mjxcpg.compare import show
 
-    return show(args.dir)
+    _print_shown(show(args.dir, skip_damaged=args.skip_damaged))
+    return EXIT_OK
 
 
 def cmd_robustness(args) -> int:
-    from mjxcpg.history import History, HistoryError
+    from mjxcpg.checks import existing_dir, out_file
+    from mjxcpg.history import History
+    from mjxcpg.objective import check_model, make_evaluator
     from mjxcpg.robustness import recheck
 
-    try:
-        h = History.load(args.run)
-    except (HistoryError, FileNotFoundError, OSError) as err:
-        print(f"error: cannot read run {args.run}: {err}", file=sys.stderr)
-        return 2
-    x = h["params"][h.reward >= args.line]
+    existing_dir(args.run, "run directory")
+    h = History.load(args.run)
+    path = out_file(Path(args.run) / "robustness.json", "robustness report")
+    if h.n == 0 or "params" not in h.field_names:
+        _say(f"{args.run} holds no evaluated parameter sets")
+        return EXIT_NOTHING
+    x = h["params"][h["reward_told"] >= args.line]
     if len(x) == 0:
-        print(f"no parameter set in {args.run} reached {args.line}", file=sys.stderr)
-        return 1
-    args.backend = "native"  # per-walk perturbed models run on mujoco.batch
-    out = recheck(_evaluator(args), x, trials=args.trials, seed=args.seed)
+        _say(f"no parameter set in {args.run} reached {args.line}")
+        return EXIT_NOTHING
+    check_model(args.model)
+    # Per-walk perturbed models need mujoco.batch: the native backend, whatever the run used.
+    ev = make_evaluator("native", args.horizon, args.model)
+    out = recheck(ev, x, trials=args.trials, seed=args.seed)
     out["line"], out["n_sets"] = args.line, len(x)
-    path = Path(args.run) / "robustness.json"
     path.write_text(json.dumps(out, indent=1))
     print(
         f"{len(x)} sets >= {args.line}, {args.trials} perturbed walks each: "
         f"fell {out['fell_fraction']:.1%}, still >= 0.07 {out['fraction_at_or_above_0.07']:.1%}, "
         f"still >= 0.1 {out['fraction_at_or_above_0.1']:.1%}  (wrote {path})"
     )
-    return 0
+    return EXIT_OK
 
 
 def cmd_bench(args) -> int:
     from mjxcpg.bench import run_bench
+    from mjxcpg.checks import out_file
+    from mjxcpg.errors import UsageError
+    from mjxcpg.objective import backend_names
 
-    return run_bench(args)
+    registered = backend_names()[1:]
+    bad = [b for b in args.backends if b not in registered]
+    if bad:
+        raise UsageError(f"--backends: unknown backend(s) {bad}; choose among {registered}")
+    out = Path(args.out)
+    if not out.parent.exists():  # bench makes its directory (runs/ on a fresh clone)
+        from mjxcpg.checks import new_dir
+
+        new_dir(out.parent, "--out directory")
+    else:
+        out_file(out, "--out file")
+    # bench.run_bench reads its arguments as the command line gave them.
+    ns = argparse.Namespace(
+        sizes=",".join(map(str, args.sizes)),
+        backends=",".join(args.backends),
+        repeats=args.repeats,
+        out=out,
+    )
+    return run_bench(ns)
 
 
+def cmd_table(args) -> int:
+    from mjxcpg import table
+
+    out = table.check_out(args.out)
+    cols = table.collect(args.source)
+    n = len(next(iter(cols.values())))
+    _say(f"wrote {table.write(cols, out)} ({n} evaluations)")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------ parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for the tests)."""
-    p = argparse.ArgumentParser(prog="mjxcpg", description=__doc__.splitlines()[0])
+    from mjxcpg.algorithms import ALGORITHMS
+    from mjxcpg.objective import backend_names
+
+    algos = ", ".join(ALGORITHMS)
+    p = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render-model", help="render NAO standing to a PNG")
     r.add_argument("out", type=Path)
-    r.add_argument("--width", type=int, default=640)
-    r.add_argument("--height", type=int, default=480)
+    r.add_argument("--width", type=_positive, default=640)
+    r.add_argument("--height", type=_positive, default=480)
+    r.add_argument("--model", type=Path, default=None, help="an MJCF file instead of NAO's")
     r.set_defaults(func=cmd_render_model)
 
     e = sub.add_parser("evaluate", help="walk one parameter set and print its reward")
@@ -303,19 +429,18 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser("sweep", help="uniform random parameter sets: reward distribution")
-    s.add_argument("-n", type=int, default=1200)
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("-n", type=_positive, default=1200)
+    s.add_argument("--seed", type=_seed, default=0)
     s.add_argument("--out", type=Path, default=Path("runs/sweep"))
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
     _walk_options(s)
     s.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("compare", help="the report's comparison: algorithms x seeds, counts")
-    c.add_argument("--algos", help="comma-separated (default random,ga,bo)")
-    c.add_argument("--budget", type=int, help="evaluations per run (default 1200)")
-    c.add_argument("--seeds", type=int, help="independent repetitions (default 1)")
-    c.add_argument("--backend", choices=("auto", "mjx", "native"))
-    c.add_argument("--horizon", type=int, help="control steps of 10 ms (default 600)")
+    c.add_argument("--algos", type=_names, help=f"comma-separated among {algos}")
+    c.add_argument("--budget", type=_positive, help="evaluations per run (default 1200)")
+    c.add_argument("--seeds", type=_positive, help="independent repetitions (default 1)")
+    _walk_options(c, defaults=False)  # unset: the --config file's value, else the default
     c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
     c.add_argument("--out", type=Path, default=Path("runs/compare"))
     c.add_argument("--resume", action="store_true", help="continue an interrupted comparison")
@@ -323,12 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("show", help="reprint the table and redraw the figure of a comparison")
     w.add_argument("dir", type=Path)
+    w.add_argument("--skip-damaged", action="store_true", help="leave damaged runs out, named")
     w.set_defaults(func=cmd_show)
 
     q = sub.add_parser("search", help="run one search algorithm against the walk")
-    q.add_argument("--algo", required=True, help="random, sobol, ga, cmaes, bo, bo-level")
-    q.add_argument("--budget", type=int, default=1200)
-    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--algo", required=True, help=algos)
+    q.add_argument("--budget", type=_positive, default=1200)
+    q.add_argument("--seed", type=_seed, default=0)
     q.add_argument("--out", type=Path, required=True, help="run directory (never overwritten)")
     q.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     q.add_argument("--option", action="append", help="algorithm option KEY=VALUE (repeatable)")
@@ -337,27 +463,61 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("robustness", help="re-walk a run's qualified sets on perturbed robots")
     r.add_argument("run", type=Path, help="a search run directory (mjxcpg search --out)")
-    r.add_argument("--line", type=float, default=0.1, help="re-check the sets at or above this")
-    r.add_argument("--trials", type=int, default=16)
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--horizon", type=int, default=600)
-    r.add_argument("--model", type=Path, default=None)
+    r.add_argument("--line", type=_finite, default=0.1, help="re-check the sets at or above this")
+    r.add_argument("--trials", type=_positive, default=16)
+    r.add_argument("--seed", type=_seed, default=0)
+    _walk_options(r, backend=False)  # perturbed models run on the native backend
     r.set_defaults(func=cmd_robustness)
 
     b = sub.add_parser("bench", help="rollouts per second, MJX and native")
-    b.add_argument("--sizes", default="1,30,300,1200")
-    b.add_argument("--repeats", type=int, default=3)
+    b.add_argument("--sizes", type=_positive_list, default=[1, 30, 300, 1200])
+    b.add_argument("--repeats", type=_positive, default=3)
     b.add_argument("--out", type=Path, default=Path("runs/bench.json"))
-    b.add_argument("--backends", default="mjx,native")
+    b.add_argument(
+        "--backends",
+        type=_names,
+        default=list(backend_names()[1:]),
+        help="comma-separated among " + ", ".join(backend_names()[1:]),
+    )
     b.set_defaults(func=cmd_bench)
+
+    t = sub.add_parser("table", help="every evaluation of a run or comparison as CSV/Parquet")
+    t.add_argument("source", type=Path, help="a run (search --out) or comparison directory")
+    t.add_argument("--out", type=Path, required=True, help="FILE.csv or FILE.parquet")
+    t.set_defaults(func=cmd_table)
     return p
 
 
+def _handled() -> tuple[type[BaseException], ...]:
+    """The errors `main` reports in one line: the package's own, and the OS's (a path)."""
+    from mjxcpg.render import RenderError
+    from mjxcpg.robot import ModelError
+
+    return (ValueError, ModelError, RenderError, OSError)
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, OSError) and err.filename is not None and str(err.filename) not in text:
+        text = f"{err.filename}: {text}"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `mjxcpg` console script."""
-    _startup()
-    args = build_parser().parse_args(argv)
-    return args.func(args)
+    """Entry point of the `mjxcpg` console script; returns the exit code.
+
+    Called with `argv` (tests, notebooks) it leaves the process's stderr descriptor alone: the
+    caller (pytest's capture, a kernel) owns it.
+    """
+    _startup(quiet=argv is None)
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except SystemExit as exc:  # --help, --version: argparse's own exit
+        return exc.code if isinstance(exc.code, int) else EXIT_OK
+    except _handled() as err:
+        print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr, flush=True)
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":

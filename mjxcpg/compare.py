@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import sys
 import time
 import tomllib
@@ -25,56 +26,102 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg.metrics import STANDARD_LINES, counts_at_lines
+from mjxcpg.errors import HistoryError, RunError, UsageError
+from mjxcpg.lock import LOCK_FILE, DirLock
+from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, line_label
 
 CONFIG_FILE = "config.json"
-LINE_LABELS = {-0.1: "fell (reward < -0.1)", 0.07: "reward >= 0.07", 0.1: "reward >= 0.1"}
 
 
 @dataclass
 class CompareConfig:
-    """Everything that decides a comparison's results."""
+    """Everything that decides a comparison's results; bad values raise UsageError."""
 
     algos: tuple[str, ...] = ("random", "ga", "bo")
     budget: int = 1200
     seeds: int = 1  # independent repetitions, seeds 0 .. seeds-1
     backend: str = "auto"
-    horizon: int = 600
+    horizon: int | None = None  # control steps; None: the walk's default (rollout.WalkConfig)
+    model: str | None = None  # an MJCF file; None: the packaged NAO model
     checkpoints: tuple[int, ...] = (300, 600, 900, 1200)
     lines: tuple[float, ...] = STANDARD_LINES
     options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
 
     def __post_init__(self):
         from mjxcpg.algorithms import ALGORITHMS
+        from mjxcpg.checks import positive_int
+        from mjxcpg.objective import backend_names, default_walk
 
+        if isinstance(self.algos, str):
+            self.algos = tuple(a for a in self.algos.split(",") if a)
+        if not isinstance(self.algos, list | tuple) or not self.algos:
+            raise UsageError(
+                f"algos must name at least one algorithm; valid names: {', '.join(ALGORITHMS)}"
+            )
         self.algos = tuple(self.algos)
         unknown = [a for a in self.algos if a not in ALGORITHMS]
-        if unknown or not self.algos:
-            raise ValueError(
+        if unknown:
+            raise UsageError(
                 f"unknown algorithm(s) {unknown}; valid names: {', '.join(sorted(ALGORITHMS))}"
             )
+        if len(set(self.algos)) != len(self.algos):
+            raise UsageError(f"algos names an algorithm twice: {list(self.algos)}")
+        if self.horizon is None:
+            self.horizon = default_walk().horizon
         for name in ("budget", "seeds", "horizon"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            positive_int(name, getattr(self, name))
+        if self.seeds - 1 > 2**32 - 1:
+            raise UsageError(f"seeds must be at most {2**32}, got {self.seeds}")
+        if self.backend not in backend_names():
+            raise UsageError(f"unknown backend {self.backend!r}; choose one of {backend_names()}")
+        if self.model is not None:
+            self.model = str(self.model)
+        if not isinstance(self.checkpoints, list | tuple):
+            raise UsageError(f"checkpoints must be a list of evaluations, got {self.checkpoints!r}")
+        for c in self.checkpoints:
+            positive_int("a checkpoint", c)
         self.checkpoints = tuple(c for c in self.checkpoints if c <= self.budget) or (self.budget,)
+        if not isinstance(self.lines, list | tuple) or not self.lines:
+            raise UsageError(f"lines must be a non-empty list of rewards, got {self.lines!r}")
+        for x in self.lines:
+            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                raise UsageError(f"a line must be a finite reward, got {x!r}")
         self.lines = tuple(float(x) for x in self.lines)
+        if not isinstance(self.options, dict) or not all(
+            isinstance(v, dict) for v in self.options.values()
+        ):
+            raise UsageError(
+                f"options must map algorithm -> {{option: value}}, got {self.options!r}"
+            )
         bad = set(self.options) - set(self.algos)
         if bad:
-            raise ValueError(f"options given for algorithms not compared: {sorted(bad)}")
+            raise UsageError(f"options given for algorithms not compared: {sorted(bad)}")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> CompareConfig:
         """Settings from a TOML file; unknown keys are an error naming them."""
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"config file not found: {path}")
-        data = tomllib.loads(path.read_text())
+            raise UsageError(f"config file not found: {path}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            raise UsageError(f"{path} is not valid TOML: {err}") from None
+        return cls.from_dict(data, str(path))
+
+    @classmethod
+    def from_dict(cls, data, where: str = "settings") -> CompareConfig:
+        """Settings from a mapping (TOML, config.json); unknown keys are an error naming them."""
+        if not isinstance(data, dict):
+            raise UsageError(f"{where}: expected a table of settings, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
-            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
-        return cls(**data)
+            raise UsageError(f"{where}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        try:
+            return cls(**data)
+        except UsageError as err:
+            raise UsageError(f"{where}: {err}") from None
 
     def to_dict(self) -> dict:
         """Plain types, for config.json."""
@@ -86,66 +133,106 @@ def run_dir(out: Path, algo: str, seed: int) -> Path:
     return Path(out) / algo / f"seed_{seed}"
 
 
-def run_compare(cfg: CompareConfig, out: Path, resume: bool = False, evaluator=None) -> int:
-    """Run the comparison into `out`; returns a process exit code."""
+def load_config(out: str | Path) -> CompareConfig:
+    """The settings of the comparison in `out`; RunError if it holds none or they are damaged."""
+    out = Path(out)
+    if not out.is_dir():
+        raise RunError(f"{out} is not a comparison directory (it does not exist)")
+    path = out / CONFIG_FILE
+    if not path.is_file():
+        raise RunError(f"{out} holds no comparison ({CONFIG_FILE} missing)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise RunError(f"{path} is damaged: {err}") from None
+    try:
+        return CompareConfig.from_dict(data, str(path))
+    except UsageError as err:
+        raise RunError(f"{path} is damaged: {err}") from None
+
+
+def check(cfg: CompareConfig, out: Path, resume: bool = False) -> dict:
+    """Everything checked before a walk: algorithms and options, budgets, out, resume, model.
+
+    Returns the built algorithms by name (dimension of the default space).
+    """
+    from mjxcpg.checks import algorithm, budget_fits, new_dir
+    from mjxcpg.objective import check_model
+    from mjxcpg.space import SearchSpace
+
+    dim = SearchSpace.default().dim
+    algs = {}
+    for name in cfg.algos:
+        algs[name] = algorithm(name, dim, dict(cfg.options.get(name, {})))
+        budget_fits(algs[name], cfg.budget)
+    out = Path(out)
+    has_content = out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir())
+    if resume and has_content:
+        saved = load_config(out).to_dict()
+        given = cfg.to_dict()
+        if saved != given:
+            diff = [
+                f"{k}: saved {saved.get(k)!r}, given {given.get(k)!r}"
+                for k in sorted(given)
+                if saved.get(k) != given.get(k)
+            ]
+            raise RunError(
+                f"cannot resume {out}, it was run with other settings: " + "; ".join(diff)
+            )
+    else:
+        new_dir(out, "comparison directory")
+    check_model(cfg.model)
+    return algs
+
+
+@dataclass
+class Shown:
+    """A comparison's table as read from disk, the files written, and the runs left out."""
+
+    cfg: CompareConfig
+    rows: list[dict]
+    paths: list[Path]
+    damaged: list[str]
+
+
+def run_compare(
+    cfg: CompareConfig, out: Path, resume: bool = False, evaluator=None, progress: bool = True
+) -> Shown:
+    """Run the comparison into `out`, then tabulate it (`show`); raises on any bad setting.
+
+    Ctrl-C (KeyboardInterrupt) propagates: every finished batch is on disk, and the same
+    call with resume=True carries on.
+    """
     from mjxcpg import algorithms
+    from mjxcpg.objective import make_evaluator, make_objective
     from mjxcpg.search import run_search
 
     out = Path(out)
-    if out.exists() and any(out.iterdir()) and not resume:
-        print(
-            f"error: {out} exists; pass --resume to continue it or choose another --out",
-            file=sys.stderr,
-        )
-        return 2
-    if resume and (out / CONFIG_FILE).exists():
-        saved = json.loads((out / CONFIG_FILE).read_text())
-        if saved != cfg.to_dict():
-            diff = sorted(k for k in saved if saved[k] != cfg.to_dict().get(k))
-            print(
-                f"error: {out} was run with other settings ({', '.join(diff)}); "
-                "resume with the same settings",
-                file=sys.stderr,
-            )
-            return 2
-    out.mkdir(parents=True, exist_ok=True)
-    (out / CONFIG_FILE).write_text(json.dumps(cfg.to_dict(), indent=2))
-
+    algs = check(cfg, out, resume)
     if evaluator is None:
-        from mjxcpg.evaluator import Evaluator
-        from mjxcpg.rollout import WalkConfig
-
-        evaluator = Evaluator(backend=cfg.backend, cfg=WalkConfig(horizon=cfg.horizon))
-    from mjxcpg.cli import make_objective
-
+        evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model)
     objective = make_objective(evaluator)
-    meter = _Progress([a for _ in range(cfg.seeds) for a in cfg.algos], cfg.budget)
-    try:
+    out.mkdir(parents=True, exist_ok=True)
+    with DirLock(out):
+        (out / CONFIG_FILE).write_text(json.dumps(cfg.to_dict(), indent=2))
+        meter = _Progress([a for _ in range(cfg.seeds) for a in cfg.algos], cfg.budget)
         for seed in range(cfg.seeds):
             for algo in cfg.algos:
-                alg = algorithms.make(algo, evaluator.space.dim, **cfg.options.get(algo, {}))
                 path = run_dir(out, algo, seed)
                 meter.start_run(seed)
                 run_search(
-                    alg,
+                    algorithms.make(algo, algs[algo].dim, **cfg.options.get(algo, {})),
                     objective,
                     cfg.budget,
                     seed,
                     path,
                     resume=resume and path.exists(),
-                    progress=meter,
+                    progress=meter if progress else None,
                 )
-                print(file=sys.stderr)
-    except KeyboardInterrupt:
-        print(
-            f"\ninterrupted: every finished batch is in {out}; "
-            "rerun the same command with --resume to carry on",
-            file=sys.stderr,
-        )
-        return 130
-    wall = meter.elapsed()
-    (out / "timing.json").write_text(json.dumps({"wall_s": wall}, indent=2))
-    print(f"finished in {wall / 60:.1f} min", file=sys.stderr)
+                if progress:
+                    print(file=sys.stderr)
+        wall = meter.elapsed()
+        (out / "timing.json").write_text(json.dumps({"wall_s": wall}, indent=2))
     return show(out)
 
 
@@ -201,17 +288,39 @@ class _Progress:
         )
 
 
-def load_rewards(out: Path, cfg: CompareConfig) -> dict[str, list[np.ndarray]]:
-    """Every finished run's rewards, per algorithm, in evaluation order."""
+def load_rewards(
+    out: Path, cfg: CompareConfig, skip_damaged: bool = False
+) -> tuple[dict[str, list[np.ndarray]], list[str]]:
+    """Every finished run's rewards per algorithm, and the damaged runs left out.
+
+    A damaged run (unreadable, edited, from other settings) raises HistoryError naming it,
+    unless `skip_damaged`, when it is left out and named in the second return value.
+    """
     from mjxcpg.history import History
 
     rewards: dict[str, list[np.ndarray]] = {}
+    damaged: list[str] = []
     for algo in cfg.algos:
         for seed in range(cfg.seeds):
             path = run_dir(out, algo, seed)
-            if (path / "meta.json").exists():
-                rewards.setdefault(algo, []).append(History.load(path).reward)
-    return rewards
+            if not path.exists():
+                continue
+            try:
+                h = History.load(path)
+                if (h.meta.get("algorithm"), h.meta.get("seed")) != (algo, seed):
+                    raise HistoryError(
+                        f"{path} holds {h.meta.get('algorithm')} seed "
+                        f"{h.meta.get('seed')}, not {algo} seed {seed}"
+                    )
+            except HistoryError as err:
+                if not skip_damaged:
+                    raise HistoryError(
+                        f"damaged run {path}: {err} (--skip-damaged leaves it out)"
+                    ) from None
+                damaged.append(f"{path}: {err}")
+                continue
+            rewards.setdefault(algo, []).append(h.reward)
+    return rewards, damaged
 
 
 def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
@@ -240,13 +349,12 @@ def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> lis
     return rows
 
 
-def print_table(rows: list[dict], cfg: CompareConfig) -> None:
+def format_table(rows: list[dict], cfg: CompareConfig) -> str:
     """The counts as a text table: one row per algorithm and checkpoint, one column per line."""
     head = f"{'algorithm':10s} {'evals':>5s}  " + "  ".join(
-        f"{LINE_LABELS.get(x, str(x)):>22s}" for x in cfg.lines
+        f"{line_label(x):>22s}" for x in cfg.lines
     )
-    print(head)
-    print("-" * len(head))
+    text = [head, "-" * len(head)]
     key = {(r["algorithm"], r["evaluations"], r["line"]): r for r in rows}
     for algo in cfg.algos:
         for cp in cfg.checkpoints:
@@ -260,7 +368,8 @@ def print_table(rows: list[dict], cfg: CompareConfig) -> None:
                 else:
                     cells.append(f"{r['mean']:>22.0f}")
             if any(c.strip() != "-" for c in cells):
-                print(f"{algo:10s} {cp:5d}  " + "  ".join(cells))
+                text.append(f"{algo:10s} {cp:5d}  " + "  ".join(cells))
+    return "\n".join(text)
 
 
 def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) -> list[Path]:
@@ -279,7 +388,7 @@ def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) ->
             (h,) = ax.plot(x, c.mean(axis=0), label=f"{algo} ({len(runs)} seeds)")
             if len(runs) > 1:
                 ax.fill_between(x, c.min(axis=0), c.max(axis=0), color=h.get_color(), alpha=0.2)
-        ax.set_title(LINE_LABELS.get(line, f"line {line}"))
+        ax.set_title(line_label(line))
         ax.set_xlabel("evaluations")
         ax.set_ylabel("cumulative count")
         ax.grid(alpha=0.3)
@@ -292,23 +401,17 @@ def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) ->
     return paths
 
 
-def show(out: Path) -> int:
-    """Reprint the table and redraw the figure from a comparison on disk."""
+def show(out: Path, skip_damaged: bool = False) -> Shown:
+    """Rebuild the table (counts.csv) and the figure from a comparison on disk."""
     out = Path(out)
-    if not (out / CONFIG_FILE).exists():
-        print(f"error: {out} holds no comparison ({CONFIG_FILE} missing)", file=sys.stderr)
-        return 2
-    cfg = CompareConfig(**json.loads((out / CONFIG_FILE).read_text()))
-    rewards = load_rewards(out, cfg)
+    cfg = load_config(out)
+    rewards, damaged = load_rewards(out, cfg, skip_damaged)
     if not rewards:
-        print(f"error: {out} holds no finished runs yet", file=sys.stderr)
-        return 2
+        raise RunError(f"{out} holds no finished runs yet")
     rows = count_table(rewards, cfg)
     with open(out / "counts.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    print_table(rows, cfg)
-    paths = plot(rewards, cfg, out)
-    print(f"wrote {out / 'counts.csv'}, " + ", ".join(str(p) for p in paths))
-    return 0
+    paths = [out / "counts.csv", *plot(rewards, cfg, out)]
+    return Shown(cfg=cfg, rows=rows, paths=paths, damaged=damaged)

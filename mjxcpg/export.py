@@ -3,7 +3,9 @@
 `ALMotion.angleInterpolation(names, angleLists, timeLists, isAbsolute)` moves each named joint
 through its list of angles (rad) at its list of times (s). The CPG's joint targets of a
 simulated walk are exactly such lists, one sample per control period. Every angle is checked
-against NAO's joint limits before anything is written.
+before anything is written: finite, and within NAO's joint limits. A walk that fell (or
+diverged) still exports, up to the fall, and the file and `fall_note` say so: replaying a fall on
+a real robot is the user's decision, never a silent one.
 """
 
 from __future__ import annotations
@@ -22,7 +24,11 @@ class LimitError(ValueError):
 
 
 def check_limits(names, angles: np.ndarray, tol: float = 1e-6) -> None:
-    """Raise LimitError naming the first joint, sample and angle outside NAO's range."""
+    """Raise LimitError naming the first joint, sample and angle non-finite or out of range."""
+    bad = np.argwhere(~np.isfinite(angles))
+    if len(bad):
+        t, j = bad[0]
+        raise LimitError(f"{names[j]} sample {t}: {angles[t, j]} rad is not a finite angle")
     for j, name in enumerate(names):
         lo, hi = C.JOINT_LIMITS[name]
         bad = np.flatnonzero((angles[:, j] < lo - tol) | (angles[:, j] > hi + tol))
@@ -31,6 +37,19 @@ def check_limits(names, angles: np.ndarray, tol: float = 1e-6) -> None:
             raise LimitError(
                 f"{name} sample {t}: {angles[t, j]:.4f} rad is outside NAO's [{lo}, {hi}]"
             )
+
+
+def fall_note(trace) -> str | None:
+    """A sentence saying when the walk fell or diverged; None for a walk that stood to the end."""
+    r = trace.result
+    if not (r.get("fell") or r.get("diverged")):
+        return None
+    what = "diverged" if r.get("diverged") else "fell"
+    t = r["steps"] * float(trace.control_dt)
+    return (
+        f"the simulated walk {what} after {t:.2f} s ({r['steps']} control steps); "
+        "the trajectory ends there"
+    )
 
 
 def naoqi_trajectory(trace, space=None) -> dict:
@@ -53,6 +72,7 @@ def naoqi_trajectory(trace, space=None) -> dict:
         "params": dict(zip(names, map(float, trace.params), strict=True)),
         "simulated": trace.result,
         "note": "start from NAO's stand pose (knees bent); the first 0.5 s blend into the gait",
+        "fell": fall_note(trace),
     }
 
 

@@ -21,10 +21,16 @@ temporary files are ignored. A trailing batch file that cannot be read back (tru
 corrupted by something outside this module, e.g. a partial copy) is *ignored with a warning*
 (resume then re-runs that batch and replaces the file); an unreadable file before the last,
 a gap in the numbering or inconsistent fields is an error. Nothing is ever silently mixed in.
+
+Edits are caught: every batch file carries `checksum`, the SHA-256 of all its other members
+(name, dtype, shape and bytes), verified on reading, and `reward_told` must be what the search
+loop's sanitising makes of `reward`. A file whose checksum or told rewards disagree is an error
+wherever it stands (it is whole, so it was not cut short by a kill: it was changed).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -37,15 +43,36 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "mjxcpg-history/1"
+from mjxcpg.errors import HistoryError
+from mjxcpg.lock import LOCK_FILE
+
+# 2: batch checksums and the run's context in meta.json (format 1 had neither).
+FORMAT = "mjxcpg-history/2"
 META_FILE = "meta.json"
 BATCH_DIR = "batches"
 _BATCH_RE = re.compile(r"^batch_(\d{6})\.npz$")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+# Where a non-finite reward is told as this instead (search.sanitise_rewards is its one user).
+NONFINITE_REWARD = -1.0
+CHECKSUM = "checksum"
 
 
-class HistoryError(ValueError):
-    """A run directory that cannot be read back consistently."""
+def checksum(arrays: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 over every member but the checksum itself: name, dtype, shape and bytes."""
+    h = hashlib.sha256()
+    for name in sorted(k for k in arrays if k != CHECKSUM):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def told_rewards(reward) -> tuple[np.ndarray, int]:
+    """The rewards an algorithm is told: NaN/inf replaced by NONFINITE_REWARD, and how many."""
+    r = np.array(reward, dtype=np.float64).reshape(-1)
+    bad = ~np.isfinite(r)
+    r[bad] = NONFINITE_REWARD
+    return r, int(bad.sum())
 
 
 @dataclass(frozen=True)
@@ -81,6 +108,7 @@ class Batch:
         }
         out |= {f"field.{k}": np.asarray(v) for k, v in self.fields.items()}
         out |= {f"diag.{k}": np.asarray(v) for k, v in self.diagnostics.items()}
+        out[CHECKSUM] = np.asarray(checksum(out))
         return out
 
     @classmethod
@@ -130,6 +158,10 @@ def _read_batch(path: Path, dim: int, start: int, number: int) -> Batch:
     """Load and validate one batch file (reading every member checks its zip CRC)."""
     with np.load(path, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
+    if CHECKSUM not in arrays:
+        raise _Edited(f"{path.name} has no checksum")
+    if str(arrays[CHECKSUM]) != checksum(arrays):
+        raise _Edited(f"{path.name}: checksum mismatch, the file was changed after it was written")
     batch = Batch.from_arrays(arrays)
     m = batch.n
     if batch.number != number:
@@ -143,7 +175,15 @@ def _read_batch(path: Path, dim: int, start: int, number: int) -> Batch:
     for k, v in batch.fields.items():
         if v.ndim == 0 or v.shape[0] != m:
             raise HistoryError(f"{path.name}: field {k!r} has shape {v.shape}, expected ({m}, ...)")
+    if "reward_told" in batch.fields:
+        told, bad = told_rewards(batch.fields["reward"])
+        if not np.array_equal(batch.fields["reward_told"], told) or bad != batch.n_nonfinite:
+            raise _Edited(f"{path.name}: reward_told disagrees with reward")
     return batch
+
+
+class _Edited(HistoryError):
+    """A whole batch file whose content was changed: an error wherever it stands."""
 
 
 class History:
@@ -158,7 +198,7 @@ class History:
     def create(cls, path: str | os.PathLike, meta: Mapping[str, Any]) -> History:
         """A new, empty run directory; refuses a non-empty one (never overwrites)."""
         path = Path(path)
-        if path.exists() and any(path.iterdir()):
+        if path.exists() and any(p.name != LOCK_FILE for p in path.iterdir()):
             raise FileExistsError(f"{path} exists and is not empty; refusing to overwrite it")
         (path / BATCH_DIR).mkdir(parents=True, exist_ok=True)
         history = cls(path, {"format": FORMAT, **meta})
@@ -171,10 +211,15 @@ class History:
         path = Path(path)
         try:
             meta = json.loads((path / META_FILE).read_text())
+        except FileNotFoundError:
+            raise HistoryError(f"{path} is not a run directory ({META_FILE} missing)") from None
         except (OSError, ValueError) as e:
-            raise HistoryError(f"{path} is not a readable run directory: {e}") from e
-        if meta.get("format") != FORMAT:
-            raise HistoryError(f"{path}: unknown format {meta.get('format')!r}, expected {FORMAT}")
+            raise HistoryError(f"{path}/{META_FILE} is not readable JSON: {e}") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            got = meta.get("format") if isinstance(meta, dict) else meta
+            raise HistoryError(f"{path}: unknown run format {got!r}, expected {FORMAT}")
+        if not isinstance(meta.get("dim"), int) or meta["dim"] < 1:
+            raise HistoryError(f"{path}/{META_FILE}: dim {meta.get('dim')!r} is not a positive int")
         numbers = sorted(
             int(m.group(1))
             for p in (path / BATCH_DIR).glob("batch_*.npz")
@@ -189,6 +234,8 @@ class History:
             p = _batch_path(path, number)
             try:
                 batch = _read_batch(p, int(meta["dim"]), start, number)
+            except _Edited as e:
+                raise HistoryError(f"{path}: {e}") from None
             except Exception as e:
                 if number == numbers[-1]:
                     warnings.warn(

@@ -10,7 +10,16 @@ import numpy as np
 
 from mjxcpg.reward import STANDARD_LINES
 
-__all__ = ["STANDARD_LINES", "counts_at_lines", "final_counts"]
+__all__ = ["LINE_LABELS", "STANDARD_LINES", "counts_at_lines", "final_counts", "line_label"]
+
+# How tables and figures name each standard line.
+LINE_LABELS = {-0.1: "fell (reward < -0.1)", 0.07: "reward >= 0.07", 0.1: "reward >= 0.1"}
+
+
+def line_label(line: float) -> str:
+    """The label of a line: the standard one, or what the count means for any other."""
+    line = float(line)
+    return LINE_LABELS.get(line, f"reward < {line}" if line < 0 else f"reward >= {line}")
 
 
 def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict[float, np.ndarray]:

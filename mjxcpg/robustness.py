@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mjxcpg.reward import STANDARD_LINES
+from mjxcpg.metrics import STANDARD_LINES
 
 
 @dataclass(frozen=True)
@@ -65,8 +65,8 @@ def recheck(
     x = np.atleast_2d(np.asarray(params, np.float64))
     if len(x) == 0:
         raise ValueError("no parameter sets to re-check")
-    if trials < 1:
-        raise ValueError(f"trials must be at least 1, got {trials}")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValueError(f"trials must be a positive integer, got {trials!r}")
     rng = np.random.default_rng(seed)
     reps = np.repeat(x, trials, axis=0)
     fields, noise = perturbations.sample(evaluator.model, len(reps), rng)

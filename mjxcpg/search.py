@@ -34,7 +34,6 @@ proposal per batch), which is small next to the simulations.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -44,25 +43,21 @@ from typing import Any
 import jax
 import numpy as np
 
+from mjxcpg import context as ctx
 from mjxcpg.algorithms.base import Algorithm
-from mjxcpg.history import FORMAT, Batch, History
+from mjxcpg.errors import ResumeMismatch, RunError, UsageError
+from mjxcpg.history import FORMAT, META_FILE, NONFINITE_REWARD, Batch, History, told_rewards
+from mjxcpg.lock import LOCK_FILE, DirLock
 from mjxcpg.metrics import STANDARD_LINES, final_counts
 
-NONFINITE_REWARD = -1.0
+__all__ = ["NONFINITE_REWARD", "ResumeMismatch", "run_search", "sanitise_rewards"]
+
 RESERVED_FIELDS = ("reward_told",)
 Objective = Callable[[np.ndarray], Mapping[str, Any]]
 
-
-class ResumeMismatch(ValueError):
-    """A resumed run that does not replay what is on disk."""
-
-
-def sanitise_rewards(reward) -> tuple[np.ndarray, int]:
-    """The rewards with NaN/inf replaced by NONFINITE_REWARD, and how many were replaced."""
-    r = np.array(reward, dtype=np.float64).reshape(-1)
-    bad = ~np.isfinite(r)
-    r[bad] = NONFINITE_REWARD
-    return r, int(bad.sum())
+# The one definition of what an algorithm is told for a NaN or infinite reward (history.py
+# holds it so that reading a batch back can check `reward_told`).
+sanitise_rewards = told_rewards
 
 
 def check_result(result: Mapping[str, Any], n: int) -> dict[str, np.ndarray]:
@@ -85,7 +80,7 @@ def check_result(result: Mapping[str, Any], n: int) -> dict[str, np.ndarray]:
     return out
 
 
-def _meta(algorithm: Algorithm, seed: int, budget: int) -> dict[str, Any]:
+def _meta(algorithm: Algorithm, seed: int, budget: int, context) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "algorithm": algorithm.name,
@@ -94,19 +89,48 @@ def _meta(algorithm: Algorithm, seed: int, budget: int) -> dict[str, Any]:
         "dim": algorithm.dim,
         "budget": budget,
         "nonfinite_reward": NONFINITE_REWARD,
+        **ctx.plain(dict(context or {})),
     }
 
 
+def _has_content(path: Path) -> bool:
+    return path.is_dir() and any(p.name != LOCK_FILE for p in path.iterdir())
+
+
+def check_out_dir(out_dir: str | os.PathLike, resume: bool) -> Path:
+    """The run directory is usable as asked: new (or empty), or with resume, a run or nothing."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"run directory {out_dir} is a file, not a directory")
+    for parent in out_dir.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"run directory {out_dir}: {parent} is a file")
+            break
+    if _has_content(out_dir):
+        if not resume:
+            raise RunError(
+                f"{out_dir} exists and is not empty; pass resume=True (--resume) to continue "
+                "it, or choose a new directory (runs are never overwritten)"
+            )
+        if not (out_dir / META_FILE).exists():
+            raise RunError(f"cannot resume {out_dir}: it is not a run ({META_FILE} missing)")
+    return out_dir
+
+
 def _open_history(out_dir: Path, meta: dict[str, Any], resume: bool) -> History:
-    if resume and (out_dir / "meta.json").exists():
+    check_out_dir(out_dir, resume)
+    if resume and (out_dir / META_FILE).exists():
         history = History.load(out_dir)
-        # JSON round trip so that tuples and lists compare equal.
-        given = _json_roundtrip(meta)
+        given = ctx.plain(meta)
         mismatched = [
             f"{k}: saved {history.meta.get(k)!r}, given {given[k]!r}"
             for k in ("algorithm", "options", "seed", "dim")
             if history.meta.get(k) != given[k]
         ]
+        mismatched += ctx.differences(
+            history.meta, {k: v for k, v in given.items() if k in ctx.KEYS[4:]}
+        )
         if mismatched:
             raise ResumeMismatch(f"cannot resume {out_dir}: " + "; ".join(mismatched))
         if history.n > meta["budget"]:
@@ -120,16 +144,7 @@ def _open_history(out_dir: Path, meta: dict[str, Any], resume: bool) -> History:
         for p in (out_dir / "batches").glob(".batch_*.tmp-*"):
             p.unlink()  # leftovers of a write that was killed
         return history
-    if out_dir.exists() and any(out_dir.iterdir()):
-        raise FileExistsError(
-            f"{out_dir} exists and is not empty; pass resume=True to continue it, "
-            "or choose a new directory (runs are never overwritten)"
-        )
     return History.create(out_dir, meta)
-
-
-def _json_roundtrip(obj):
-    return json.loads(json.dumps(obj))
 
 
 def run_search(
@@ -140,8 +155,13 @@ def run_search(
     out_dir: str | os.PathLike,
     resume: bool = False,
     progress: Callable[[dict[str, Any]], None] | None = None,
+    context: Mapping[str, Any] | None = None,
 ) -> History:
-    """Run `algorithm` on `objective` for exactly `budget` evaluations; returns the History."""
+    """Run `algorithm` on `objective` for exactly `budget` evaluations; returns the History.
+
+    `context`: the walk's part of the run context (`context.walk_context`); by default taken
+    from the objective's evaluator where it has one (`objective.make_objective`).
+    """
     if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1:
         raise ValueError(f"budget must be a positive integer, got {budget!r}")
     budget = int(budget)
@@ -151,8 +171,17 @@ def run_search(
             f"minimum budget {algorithm.min_budget}"
         )
     seed = int(seed)
-    out_dir = Path(out_dir)
-    history = _open_history(out_dir, _meta(algorithm, seed, budget), resume)
+    out_dir = check_out_dir(out_dir, resume)
+    if context is None and hasattr(objective, "evaluator"):
+        context = ctx.walk_context(objective.evaluator)
+    meta = _meta(algorithm, seed, budget, context)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with DirLock(out_dir):
+        history = _open_history(out_dir, meta, resume)
+        return _loop(algorithm, objective, budget, seed, history, progress)
+
+
+def _loop(algorithm, objective, budget, seed, history, progress) -> History:
     recorded = list(history.batches)
 
     key_init, key_loop = jax.random.split(jax.random.key(seed))

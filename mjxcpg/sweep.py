@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg import gait
-from mjxcpg.reward import STANDARD_LINES
+from mjxcpg.metrics import STANDARD_LINES
 
 
 def summarise(rewards: np.ndarray, fell: np.ndarray) -> dict:
@@ -38,29 +38,28 @@ def summarise(rewards: np.ndarray, fell: np.ndarray) -> dict:
     }
 
 
-def run_sweep(args) -> int:
-    """The `sweep` command."""
-    from mjxcpg.cli import _evaluator
+def run_sweep(evaluator, n: int, seed: int, out: str | Path, render_best: bool = False) -> dict:
+    """Walk n uniform random sets, write sweep.npz / sweep.json into `out`; the summary.
 
-    out = Path(args.out)
-    if out.exists() and any(out.iterdir()):
-        print(f"error: {out} exists and is not empty; choose another --out", flush=True)
-        return 2
-    if args.n < 1:
-        print(f"error: -n must be at least 1, got {args.n}")
-        return 2
+    Checks (n, seed, out) come before any walk; the caller builds the evaluator (the model is
+    checked there).
+    """
+    from mjxcpg.checks import new_dir, positive_int
+    from mjxcpg.checks import seed as check_seed
+
+    positive_int("-n", n)
+    check_seed(seed)
+    out = new_dir(out, "sweep directory")
     out.mkdir(parents=True, exist_ok=True)
-    ev = _evaluator(args)
-    x = ev.space.sample(np.random.default_rng(args.seed), args.n)
+    ev = evaluator
+    x = ev.space.sample(np.random.default_rng(seed), n)
     t0 = time.perf_counter()
     res = ev(x)
     wall = time.perf_counter() - t0
     np.savez(out / "sweep.npz", params=x, names=np.array(ev.space.names), **res.as_dict())
 
     summary = summarise(res.reward, res.fell)
-    summary.update(
-        backend=args.backend, seed=args.seed, wall_s=wall, diverged=int(res.diverged.sum())
-    )
+    summary.update(backend=ev.backend, seed=seed, wall_s=wall, diverged=int(res.diverged.sum()))
     qualified = np.flatnonzero(res.reward >= STANDARD_LINES[1])
     walkers = []
     for i in qualified[np.argsort(-res.reward[qualified])]:
@@ -77,36 +76,45 @@ def run_sweep(args) -> int:
             "reward": best["reward"],
             "params": dict(zip(ev.space.names, map(float, x[best["index"]]), strict=True)),
         }
-    (out / "sweep.json").write_text(json.dumps(summary, indent=2))
-
-    s = summary
-    print(f"{s['n']} uniform random sets, backend {args.backend}, seed {args.seed}: {wall:.1f} s")
-    p = s["percentiles"]
-    print(
-        f"reward: min {p['min']:+.3f}  p25 {p['p25']:+.3f}  median {p['p50']:+.3f}  "
-        f"p90 {p['p90']:+.3f}  p99 {p['p99']:+.3f}  max {p['max']:+.3f}"
-    )
-    print(
-        f"fell {s['fell_fraction']:.1%}   >= 0.07: {s['at_or_above_0.07']} "
-        f"({s['fraction_at_or_above_0.07']:.2%})   >= 0.1: {s['at_or_above_0.1']} "
-        f"({s['fraction_at_or_above_0.1']:.2%})   diverged {s['diverged']}"
-    )
-    print(
-        f"of the {len(walkers)} sets >= 0.07, {sum(w['walking'] for w in walkers)} walk "
-        f"(feet alternately leave the floor); {s['walking_at_or_above_0.1']} of them reach 0.1"
-    )
-    if best is not None:
-        vals = ",".join(f"{v:.4f}" for v in x[best["index"]])
-        print(f"best walker: reward {best['reward']:+.3f}  --params {vals}")
-        if args.render_best:
+        if render_best:
             from mjxcpg.render import RenderError, render_walk
 
             try:
                 tr = ev.trace(x[best["index"]])
-                path = render_walk(ev.model, tr.qpos, out / "best_walk.gif")
-                render_walk(ev.model, tr.qpos[:300], out / "best_walk_strip.png", fps=5)
-                print(f"wrote {path}")
+                dt = tr.control_dt
+                path = render_walk(ev.model, tr.qpos, out / "best_walk.gif", control_dt=dt)
+                strip_steps = round(3.0 / dt)  # the first 3 s
+                render_walk(ev.model, tr.qpos[:strip_steps], out / "best_walk_strip.png", dt, fps=5)
+                summary["render"] = f"wrote {path}"
             except RenderError as err:
-                print(f"render skipped: {err}")
-    print(f"wrote {out / 'sweep.json'}")
-    return 0
+                summary["render"] = f"render skipped: {err}"
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2))
+    summary["path"] = str(out / "sweep.json")
+    return summary
+
+
+def report(s: dict) -> list[str]:
+    """The summary as the lines the `sweep` command prints."""
+    p = s["percentiles"]
+    lines = [
+        f"{s['n']} uniform random sets, backend {s['backend']}, seed {s['seed']}: "
+        f"{s['wall_s']:.1f} s",
+        f"reward: min {p['min']:+.3f}  p25 {p['p25']:+.3f}  median {p['p50']:+.3f}  "
+        f"p90 {p['p90']:+.3f}  p99 {p['p99']:+.3f}  max {p['max']:+.3f}",
+        f"fell {s['fell_fraction']:.1%}   >= 0.07: {s['at_or_above_0.07']} "
+        f"({s['fraction_at_or_above_0.07']:.2%})   >= 0.1: {s['at_or_above_0.1']} "
+        f"({s['fraction_at_or_above_0.1']:.2%})   diverged {s['diverged']}",
+    ]
+    walkers = s["qualified_gaits"]
+    lines.append(
+        f"of the {len(walkers)} sets >= 0.07, {sum(w['walking'] for w in walkers)} walk "
+        f"(feet alternately leave the floor); {s['walking_at_or_above_0.1']} of them reach 0.1"
+    )
+    if "best_walker" in s:
+        b = s["best_walker"]
+        vals = ",".join(f"{v:.4f}" for v in b["params"].values())
+        lines.append(f"best walker: reward {b['reward']:+.3f}  --params {vals}")
+    if "render" in s:
+        lines.append(s["render"])
+    lines.append(f"wrote {s['path']}")
+    return lines

@@ -6,7 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.compare import CompareConfig, load_rewards, run_compare, show
+from mjxcpg.compare import CompareConfig, format_table, load_rewards, run_compare, show
+from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.rollout import WalkConfig
 
@@ -23,7 +24,9 @@ class Interrupting:
 
     def __init__(self, inner, n):
         self.inner, self.n, self.calls = inner, n, 0
-        self.space, self.model = inner.space, inner.model
+
+    def __getattr__(self, name):  # space, cfg, backend, model_path: the run records them
+        return getattr(self.inner, name)
 
     def __call__(self, x):
         self.calls += 1
@@ -34,7 +37,8 @@ class Interrupting:
 
 def test_compare_writes_every_output(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
-    assert run_compare(CompareConfig(**CFG), out, evaluator=evaluator) == 0
+    shown = run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
+    assert {p.name for p in shown.paths} == {"counts.csv", "counts.png", "counts.svg"}
     for name in ("config.json", "counts.csv", "counts.png", "counts.svg", "timing.json"):
         assert (out / name).exists(), name
     for algo in CFG["algos"]:
@@ -48,11 +52,11 @@ def test_compare_writes_every_output(tmp_path, evaluator, capsys):
 
 def test_show_reproduces_the_table_from_disk(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
-    run_compare(CompareConfig(**CFG), out, evaluator=evaluator)
-    first = capsys.readouterr().out
+    first = format_table(
+        run_compare(CompareConfig(**CFG), out, evaluator=evaluator).rows, CompareConfig(**CFG)
+    )
     table_csv = (out / "counts.csv").read_text()
-    assert show(out) == 0
-    again = capsys.readouterr().out
+    again = format_table(show(out).rows, CompareConfig(**CFG))
 
     def table(text):
         return [line for line in text.splitlines() if line.split()[:1] in (["random"], ["ga"])]
@@ -65,18 +69,19 @@ def test_show_reproduces_the_table_from_disk(tmp_path, evaluator, capsys):
 def test_existing_directory_is_not_overwritten(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
     run_compare(CompareConfig(**CFG), out, evaluator=evaluator)
-    assert run_compare(CompareConfig(**CFG), out, evaluator=evaluator) == 2
-    assert "--resume" in capsys.readouterr().err
+    with pytest.raises(UsageError, match="--resume"):
+        run_compare(CompareConfig(**CFG), out, evaluator=evaluator)
 
 
 def test_interrupted_compare_resumes_to_the_same_result(tmp_path, evaluator):
     whole = tmp_path / "whole"
     run_compare(CompareConfig(**CFG), whole, evaluator=evaluator)
     cut = tmp_path / "cut"
-    assert run_compare(CompareConfig(**CFG), cut, evaluator=Interrupting(evaluator, 4)) == 130
-    assert run_compare(CompareConfig(**CFG), cut, resume=True, evaluator=evaluator) == 0
-    a = load_rewards(whole, CompareConfig(**CFG))
-    b = load_rewards(cut, CompareConfig(**CFG))
+    with pytest.raises(KeyboardInterrupt):
+        run_compare(CompareConfig(**CFG), cut, evaluator=Interrupting(evaluator, 4))
+    run_compare(CompareConfig(**CFG), cut, resume=True, evaluator=evaluator)
+    a, _ = load_rewards(whole, CompareConfig(**CFG))
+    b, _ = load_rewards(cut, CompareConfig(**CFG))
     for algo in CFG["algos"]:
         for ra, rb in zip(a[algo], b[algo], strict=True):
             np.testing.assert_array_equal(ra, rb)
@@ -86,8 +91,8 @@ def test_resume_with_other_settings_is_refused(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
     run_compare(CompareConfig(**CFG), out, evaluator=evaluator)
     other = CompareConfig(**{**CFG, "budget": 90})
-    assert run_compare(other, out, resume=True, evaluator=evaluator) == 2
-    assert "budget" in capsys.readouterr().err
+    with pytest.raises(RunError, match="budget: saved 60, given 90"):
+        run_compare(other, out, resume=True, evaluator=evaluator)
 
 
 def test_unknown_algorithm_lists_the_valid_ones():
@@ -111,3 +116,40 @@ def test_config_file_round_trip_and_unknown_keys(tmp_path):
 def test_budget_zero_is_an_error():
     with pytest.raises(ValueError, match="budget"):
         CompareConfig(budget=0)
+
+
+def test_budget_below_an_algorithms_first_batch_is_refused_before_any_walk(tmp_path, evaluator):
+    cfg = CompareConfig(**{**CFG, "algos": ("random", "bo"), "budget": 100})
+    with pytest.raises(UsageError, match="budget 100 .* 'bo' .* minimum budget 300"):
+        run_compare(cfg, tmp_path / "cmp", evaluator=evaluator)
+    assert not (tmp_path / "cmp").exists()
+
+
+def test_resume_of_a_directory_that_is_not_a_comparison_is_refused(tmp_path, evaluator):
+    (tmp_path / "notes.txt").write_text("precious")
+    with pytest.raises(RunError, match="holds no comparison"):
+        run_compare(CompareConfig(**CFG), tmp_path, resume=True, evaluator=evaluator)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_show_names_a_damaged_run_and_leaves_it_out_only_when_asked(tmp_path, evaluator):
+    out = tmp_path / "cmp"
+    run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
+    f = out / "ga" / "seed_1" / "batches" / "batch_000000.npz"
+    with np.load(f) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["field.reward"][0] = 9.0
+    np.savez(f, **arrays)
+    with pytest.raises(HistoryError, match="damaged run .*ga/seed_1.*checksum mismatch"):
+        show(out)
+    shown = show(out, skip_damaged=True)
+    assert len(shown.damaged) == 1 and "ga/seed_1" in shown.damaged[0]
+    assert {r["seeds"] for r in shown.rows if r["algorithm"] == "ga"} == {1}
+
+
+def test_a_corrupt_config_json_is_named(tmp_path, evaluator):
+    out = tmp_path / "cmp"
+    run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
+    (out / "config.json").write_text("{not json")
+    with pytest.raises(RunError, match="config.json is damaged"):
+        show(out)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.history import Batch, History, HistoryError
+from mjxcpg.history import Batch, History, HistoryError, checksum
 
 META = {"algorithm": "ga", "options": {"population_size": 3}, "seed": 0, "dim": 2, "budget": 9}
 
@@ -104,4 +104,53 @@ def test_append_rejects_out_of_order_or_misshaped_batches(tmp_path):
 def test_meta_is_plain_json(tmp_path):
     _filled(tmp_path)
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
-    assert meta["format"] == "mjxcpg-history/1" and meta["options"] == {"population_size": 3}
+    assert meta["format"] == "mjxcpg-history/2" and meta["options"] == {"population_size": 3}
+
+
+def _rewrite(path, change):
+    """Edit one member of a batch file, as a person with numpy would (checksum left as is)."""
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    change(arrays)
+    np.savez(path, **arrays)
+    return arrays
+
+
+@pytest.mark.parametrize("which", [0, 2])  # before the last and the last: both are errors
+def test_an_edited_reward_fails_the_checksum(tmp_path, which):
+    _filled(tmp_path)
+    path = tmp_path / "run" / "batches" / f"batch_00000{which}.npz"
+    _rewrite(path, lambda a: a["field.reward"].__setitem__(0, 99.0))
+    with pytest.raises(HistoryError, match=f"batch_00000{which}.npz: checksum mismatch"):
+        History.load(tmp_path / "run")
+
+
+def test_a_nan_written_into_a_file_fails_the_checksum(tmp_path):
+    _filled(tmp_path)
+    path = tmp_path / "run" / "batches" / "batch_000001.npz"
+    _rewrite(path, lambda a: a["field.params"].__setitem__((0, 0), np.nan))
+    with pytest.raises(HistoryError, match="checksum mismatch"):
+        History.load(tmp_path / "run")
+
+
+def test_reward_told_must_agree_with_reward_even_with_a_fresh_checksum(tmp_path):
+    history = History.create(tmp_path / "run", META)
+    b = _batch(0, 0)
+    history.append(Batch(0, 0, b.U, {**b.fields, "reward_told": b.fields["reward"]}, 0.1))
+    path = tmp_path / "run" / "batches" / "batch_000000.npz"
+
+    def lie(a):
+        a["field.reward_told"] = a["field.reward_told"] + 1.0
+        a["checksum"] = np.asarray(checksum(a))
+
+    _rewrite(path, lie)
+    with pytest.raises(HistoryError, match="reward_told disagrees with reward"):
+        History.load(tmp_path / "run")
+
+
+def test_a_format_1_run_is_refused_by_name(tmp_path):
+    _filled(tmp_path)
+    meta = tmp_path / "run" / "meta.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "format": "mjxcpg-history/1"}))
+    with pytest.raises(HistoryError, match="'mjxcpg-history/1', expected mjxcpg-history/2"):
+        History.load(tmp_path / "run")

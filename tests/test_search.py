@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from mjxcpg.algorithms import make
-from mjxcpg.history import History
+from mjxcpg.errors import RunError, RunLocked
+from mjxcpg.history import History, HistoryError, checksum
+from mjxcpg.lock import DirLock
 from mjxcpg.metrics import counts_at_lines, final_counts
 from mjxcpg.search import NONFINITE_REWARD, ResumeMismatch, run_search
 
@@ -97,6 +99,7 @@ def test_resume_detects_points_that_no_longer_replay(tmp_path):
     with np.load(f) as z:
         arrays = {k: z[k] for k in z.files}
     arrays["U"] = arrays["U"] * 0.5
+    arrays["checksum"] = np.asarray(checksum(arrays))  # changed code, not an edited file
     np.savez(f, **arrays)
     with pytest.raises(ResumeMismatch, match="batch 1: the re-asked points differ"):
         run_search(make("random", D, batch_size=10), walker, 40, 1, tmp_path, resume=True)
@@ -104,7 +107,7 @@ def test_resume_detects_points_that_no_longer_replay(tmp_path):
 
 def test_an_existing_run_is_never_overwritten(tmp_path):
     run_search(make("random", D), walker, 10, 0, tmp_path)
-    with pytest.raises(FileExistsError, match="not empty"):
+    with pytest.raises(RunError, match="not empty"):
         run_search(make("random", D), walker, 10, 0, tmp_path)
 
 
@@ -190,3 +193,70 @@ def test_resume_redoes_a_corrupt_trailing_batch_and_ends_as_an_uninterrupted_run
     assert again.calls == 1
     np.testing.assert_array_equal(resumed.U, whole.U)
     np.testing.assert_array_equal(History.load(tmp_path / "run").reward, whole.reward)
+
+
+CONTEXT = {
+    "walk": {"horizon": 10, "control_dt": 0.01, "ramp_steps": 5, "cpg_start": "limit-cycle"},
+    "backend": "native",
+    "space": {"open": []},
+    "model": {"file": "nao.xml", "sha256": "ab"},
+    "version": "0.1.0",
+}
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("walk", {**CONTEXT["walk"], "horizon": 300}, "walk.horizon: saved 10, given 300"),
+        ("walk", {**CONTEXT["walk"], "ramp_steps": 50}, "walk.ramp_steps: saved 5, given 50"),
+        ("backend", "mjx", "backend: saved 'native', given 'mjx'"),
+        ("model", {"file": "nao_v1.xml", "sha256": "cd"}, "model.file: saved 'nao.xml'"),
+        ("version", "0.2.0", "version: saved '0.1.0', given '0.2.0'"),
+    ],
+)
+def test_resume_with_another_walk_context_is_refused_naming_it(tmp_path, key, value, message):
+    run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, context=CONTEXT)
+    with pytest.raises(ResumeMismatch, match=message):
+        run_search(
+            make("random", D, batch_size=10),
+            walker,
+            30,
+            0,
+            tmp_path,
+            resume=True,
+            context={**CONTEXT, key: value},
+        )
+    assert History.load(tmp_path).n == 20
+
+
+def test_the_context_is_recorded_in_meta(tmp_path):
+    run_search(make("random", D, batch_size=10), walker, 10, 0, tmp_path, context=CONTEXT)
+    meta = History.load(tmp_path).meta
+    assert {k: meta[k] for k in CONTEXT} == CONTEXT
+
+
+def test_a_second_writer_is_refused_naming_the_holder(tmp_path):
+    run_search(make("random", D, batch_size=10), walker, 10, 0, tmp_path)
+    with DirLock(tmp_path):  # another process writing the run (flock is per open file)
+        with pytest.raises(RunLocked, match=r"being written by pid \d+ on host"):
+            run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, resume=True)
+    assert History.load(tmp_path).n == 10
+    run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, resume=True)
+
+
+def test_resume_refuses_an_edited_batch(tmp_path):
+    run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path)
+    f = tmp_path / "batches" / "batch_000001.npz"
+    with np.load(f) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["field.reward"][3] = 5.0  # a new "best"
+    np.savez(f, **arrays)
+    with pytest.raises(HistoryError, match="checksum mismatch"):
+        run_search(make("random", D, batch_size=10), walker, 30, 0, tmp_path, resume=True)
+
+
+def test_resume_refuses_a_directory_that_is_not_a_run(tmp_path):
+    (tmp_path / "notes.txt").write_text("precious")
+    with pytest.raises(RunError, match="not a run"):
+        run_search(make("random", D), walker, 10, 0, tmp_path, resume=True)
+    assert (tmp_path / "notes.txt").read_text() == "precious"

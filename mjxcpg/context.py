@@ -1,0 +1,55 @@
+"""A run's context: everything that decided its numbers, recorded in meta.json and compared on
+resume, so walks of different settings never mix in one run."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from typing import Any
+
+# The keys `--resume` compares, in the order a mismatch is reported.
+KEYS = ("algorithm", "options", "seed", "dim", "walk", "backend", "space", "model", "version")
+
+
+def package_version() -> str:
+    """The installed mjxcpg version (package metadata)."""
+    from mjxcpg import __version__
+
+    return __version__
+
+
+def walk_context(evaluator) -> dict[str, Any]:
+    """The evaluator's part: walk config, resolved backend, search space, model file and hash."""
+    from mjxcpg.robot import model_identity
+
+    return {
+        "walk": asdict(evaluator.cfg),
+        "backend": evaluator.backend,
+        "space": evaluator.space.to_dict(),
+        "model": model_identity(getattr(evaluator, "model_path", None)),
+        "version": package_version(),
+    }
+
+
+def plain(obj: Any) -> Any:
+    """JSON round trip, so tuples and lists (and int/float keys) compare as they are saved."""
+    return json.loads(json.dumps(obj))
+
+
+def differences(saved: dict[str, Any], given: dict[str, Any]) -> list[str]:
+    """One 'key: saved X, given Y' per context key that differs (nested keys dotted)."""
+    out = []
+    given = plain(given)
+    for key in KEYS:
+        if key not in given:
+            continue
+        a, b = saved.get(key), given[key]
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b)):
+                if a.get(k) != b.get(k):
+                    out.append(f"{key}.{k}: saved {a.get(k)!r}, given {b.get(k)!r}")
+        else:
+            out.append(f"{key}: saved {a!r}, given {b!r}")
+    return out

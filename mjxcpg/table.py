@@ -1,0 +1,121 @@
+"""Every evaluation of a run or a comparison as one flat table (CSV, or Parquet with pandas).
+
+One row per evaluation: algorithm, seed, index, batch, every searched parameter in physical
+units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged and
+the wall time of the batch it was walked in. A comparison gives the rows of every run in it,
+algorithm by algorithm, seed by seed.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+from mjxcpg.errors import UsageError
+
+RESULT_COLUMNS = ("reward", "fell", "steps", "dx", "dy", "diverged")
+FORMATS = (".csv", ".parquet")
+PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
+
+
+def _param_names(meta: dict, d: int) -> list[str]:
+    ranges = (meta.get("space") or {}).get("ranges")
+    if isinstance(ranges, dict) and len(ranges) == d:
+        return list(ranges)  # the space's own order (SearchSpace.to_dict keeps it)
+    from mjxcpg.space import SearchSpace
+
+    names = list(SearchSpace.default().names)
+    return names if len(names) == d else [f"p{i}" for i in range(d)]
+
+
+def run_columns(history) -> dict[str, np.ndarray]:
+    """One run's evaluations as columns (see the module docstring)."""
+    a = history.arrays()
+    n = history.n
+    params = a.get("params", np.zeros((n, 0)))
+    cols: dict[str, np.ndarray] = {
+        "algorithm": np.full(n, history.meta.get("algorithm", ""), dtype=object),
+        "seed": np.full(n, history.meta.get("seed", -1)),
+        "index": a["index"],
+        "batch": a["batch"],
+    }
+    for j, name in enumerate(_param_names(history.meta, params.shape[1])):
+        cols[name] = params[:, j]
+    for name in RESULT_COLUMNS:
+        if name in a:
+            cols[name] = a[name]
+    walls = {b.number: b.wall_time for b in history.batches}
+    cols["batch_wall_s"] = np.array([walls[int(b)] for b in a["batch"]], dtype=np.float64)
+    return cols
+
+
+def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The rows of a run directory or of every run of a comparison directory."""
+    from mjxcpg import compare
+    from mjxcpg.history import META_FILE, History
+
+    path = Path(path)
+    if (path / META_FILE).exists():
+        runs = [History.load(path)]
+    elif (path / compare.CONFIG_FILE).exists():
+        cfg = compare.load_config(path)
+        runs = [
+            History.load(p)
+            for algo in cfg.algos
+            for seed in range(cfg.seeds)
+            if (p := compare.run_dir(path, algo, seed)).exists()
+        ]
+    else:
+        raise UsageError(f"{path} is neither a run nor a comparison directory")
+    runs = [h for h in runs if h.n]
+    if not runs:
+        raise UsageError(f"{path} holds no evaluations yet")
+    parts = [run_columns(h) for h in runs]
+    names = list(parts[0])
+    for p in parts[1:]:
+        if list(p) != names:
+            raise UsageError(f"{path}: runs with different columns ({names} vs {list(p)})")
+    return {k: np.concatenate([p[k] for p in parts]) for k in names}
+
+
+def check_out(out: str | os.PathLike) -> Path:
+    """An output file ending .csv or .parquet, Parquet only where pandas and pyarrow import."""
+    from mjxcpg.checks import out_file
+
+    out = out_file(out, "table")
+    if out.suffix.lower() not in FORMATS:
+        raise UsageError(f"table {out}: the file must end in {' or '.join(FORMATS)}")
+    if out.suffix.lower() == ".parquet":
+        try:
+            import pandas  # noqa: F401
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise UsageError(f"writing Parquet needs pandas and pyarrow: {PARQUET_EXTRA}") from None
+    return out
+
+
+def write(cols: dict[str, np.ndarray], out: str | os.PathLike) -> Path:
+    """Write the columns as CSV or Parquet (by the file's suffix); returns the path."""
+    out = check_out(out)
+    if out.suffix.lower() == ".parquet":
+        import pandas as pd
+
+        pd.DataFrame({k: _plain(v) for k, v in cols.items()}).to_parquet(out, index=False)
+        return out
+    names = list(cols)
+    n = len(cols[names[0]])
+    columns = [_plain(cols[k]) for k in names]
+    with open(out, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for i in range(n):
+            w.writerow([c[i] for c in columns])
+    return out
+
+
+def _plain(a: np.ndarray) -> list:
+    """Python values: bools as True/False, floats with their full repr (round trip exact)."""
+    return a.tolist()
