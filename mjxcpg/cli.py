@@ -163,12 +163,18 @@ def _best_of_run(run: Path):
 def cmd_evaluate(args) -> int:
     from mjxcpg import gait
     from mjxcpg.checks import out_file
+    from mjxcpg.errors import UsageError
     from mjxcpg.objective import check_model
     from mjxcpg.space import SearchSpace
 
     space = SearchSpace.default()
-    x = _best_of_run(args.best) if args.best is not None else space.parse(args.params)
-    space.validate(x[None])
+    if args.best is not None:
+        x = _best_of_run(args.best)
+    else:
+        try:
+            x = space.validate(space.parse(args.params)[None])[0]
+        except ValueError as err:
+            raise UsageError(f"--params {args.params}: {err}") from None
     for flag in ("render", "plot", "export"):
         if getattr(args, flag) is not None:
             out_file(getattr(args, flag), f"--{flag} file")
@@ -342,6 +348,7 @@ def cmd_robustness(args) -> int:
     existing_dir(args.run, "run directory")
     h = History.load(args.run)
     path = out_file(Path(args.run) / "robustness.json", "robustness report")
+    check_model(args.model)
     if h.n == 0 or "params" not in h.field_names:
         _say(f"{args.run} holds no evaluated parameter sets")
         return EXIT_NOTHING
@@ -349,7 +356,6 @@ def cmd_robustness(args) -> int:
     if len(x) == 0:
         _say(f"no parameter set in {args.run} reached {args.line}")
         return EXIT_NOTHING
-    check_model(args.model)
     # Per-walk perturbed models need mujoco.batch: the native backend, whatever the run used.
     ev = make_evaluator("native", args.horizon, args.model)
     out = recheck(ev, x, trials=args.trials, seed=args.seed)

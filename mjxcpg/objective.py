@@ -42,9 +42,20 @@ def walk_config(horizon: int | None = None):
 
 def check_model(model_path: str | os.PathLike | None) -> dict[str, str]:
     """Load the model file once (raising robot.ModelError if it is no NAO); its identity."""
-    from mjxcpg.robot import load_model, model_identity
+    from mjxcpg import constants
+    from mjxcpg.robot import ModelError, load_model, model_identity
 
-    load_model(model_path)
+    try:
+        load_model(model_path)
+    except ModelError as err:
+        text = str(err)
+        if len(text) > 200 and "joints" in text:  # a whole missing-joint list: say how many
+            missing = sum(f"'{j}'" in text for j in constants.JOINTS)
+            raise ModelError(
+                f"{model_path} is not the NAO model: {missing} of NAO's "
+                f"{len(constants.JOINTS)} joints are missing"
+            ) from None
+        raise
     return model_identity(model_path)
 
 
