@@ -10,6 +10,7 @@ import pytest
 
 from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, reflect
 from mjxcpg.algorithms import bo as bo_module
+from mjxcpg.algorithms import maximise
 from mjxcpg.search import run_search
 
 D = 10
@@ -136,7 +137,7 @@ def test_ucb_gradient_ascent_beats_the_best_sobol_point(kappa):
     with jax.enable_x64(True):
         post, X, _ = _posterior()
         S = jnp.asarray(make("bo", D).candidates(jax.random.key(0), _state(X))[:4096])
-        U, info = bo_module.propose(
+        U, info = maximise.propose(
             post, S, kappa, 0.0, 0.05, acquisition="ucb", batch_size=1, n_starts=8,
             n_steps=20, pool_size=64,
         )  # fmt: skip
@@ -159,7 +160,7 @@ def test_gp_bucb_pending_points_reduce_the_variance_and_leave_the_mean(acquisiti
     with jax.enable_x64(True):
         post, X, y = _posterior()
         S = jax.random.uniform(jax.random.key(2), (512, D), dtype=jnp.float64)
-        U, info = bo_module.propose(
+        U, info = maximise.propose(
             post, S, 10.0 if acquisition == "ucb" else 1.96, 0.3, 0.05,
             acquisition=acquisition, batch_size=6, n_starts=4, n_steps=5, pool_size=64,
         )  # fmt: skip
@@ -200,7 +201,7 @@ def test_gp_fit_at_n_1200_has_no_nan_and_no_cholesky_failure():
 def test_bo_does_not_recompile_between_batches_of_the_same_bucket():
     bo = make("bo", D, **TINY_BO)
     state = bo.init(jax.random.key(0))
-    jitted = (bo_module.propose, gp.fit, gp.condition)
+    jitted = (maximise.propose, gp.fit, gp.condition, gp.extend)
 
     def batch(i, state):
         U, state = bo.ask(jax.random.key(i), state)
@@ -219,9 +220,9 @@ def test_bo_keeps_float64_local_and_rejects_nan():
     state = bo.init(jax.random.key(0))
     U, state = bo.ask(jax.random.key(1), state)
     state = bo.tell(jax.random.key(2), state, U, sphere(U)["reward"])
+    U, state = bo.ask(jax.random.key(3), state)  # the first fit happens here
     assert state.hypers.lengthscale.dtype == np.float64
     assert not jax.config.jax_enable_x64
     assert jnp.zeros(1).dtype == jnp.float32  # the MJX side of the process stays float32
-    U, state = bo.ask(jax.random.key(3), state)
     with pytest.raises(ValueError, match="non-finite"):
         bo.tell(jax.random.key(4), state, U, np.full(len(U), np.nan))

@@ -1,14 +1,16 @@
 """Search algorithms over the unit cube behind one ask/tell protocol, and their registry.
 
 `ALGORITHMS` maps a name to a class; the CLI and the tests read it. `make(name, dim, **options)`
-builds one. Every algorithm maximises reward over [0, 1]^d (see `base.Algorithm`).
+builds one; each class's options are one frozen dataclass (`cls.Options`), and a bad option
+raises `OptionError` (a ValueError) naming it and its value. Every algorithm maximises reward
+over [0, 1]^d (see `base.Algorithm`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from mjxcpg.algorithms.base import Algorithm, reflect, to_fitness
+from mjxcpg.algorithms.base import Algorithm, OptionError, Options, reflect, to_fitness
 from mjxcpg.algorithms.bo import BO, BOLevel
 from mjxcpg.algorithms.cmaes import CMAES
 from mjxcpg.algorithms.ga import GA
@@ -25,7 +27,7 @@ def make(name: str, dim: int, **options: Any) -> Algorithm:
         cls = ALGORITHMS[name]
     except KeyError:
         valid = ", ".join(sorted(ALGORITHMS))
-        raise ValueError(f"unknown algorithm {name!r}; valid names: {valid}") from None
+        raise OptionError(f"unknown algorithm {name!r}; valid names: {valid}") from None
     return cls(dim, **options)
 
 
@@ -36,6 +38,8 @@ __all__ = [
     "BOLevel",
     "CMAES",
     "GA",
+    "OptionError",
+    "Options",
     "RandomSearch",
     "SobolSearch",
     "make",

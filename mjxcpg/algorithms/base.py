@@ -18,6 +18,10 @@ else in the package.
 from __future__ import annotations
 
 import abc
+import dataclasses
+import math
+import typing
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import jax
@@ -44,20 +48,110 @@ def seed_from_key(key: jax.Array) -> int:
     return int(jax.random.randint(key, (), 0, np.iinfo(np.int32).max))
 
 
+class OptionError(ValueError):
+    """A bad algorithm option: an unknown name, a wrong type, or a value outside its domain."""
+
+
+def _typed(name: str, value: Any, kind: Any) -> Any:
+    """`value` as the option type `kind` (bool, int, float, str or a tuple of pairs), or raise.
+
+    Values arrive from Python, TOML or the CLI's JSON-ish `--option key=value`, so a number may
+    come as an int where a float goes (accepted), but a bool is never a number, a float is never
+    an int (2.5 or 50.0 batch sizes are refused), and every float must be finite.
+    """
+    if kind is bool:
+        if isinstance(value, bool | np.bool_):
+            return bool(value)
+    elif kind is int:
+        if isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_):
+            return int(value)
+    elif kind is float:
+        if isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+            value, bool | np.bool_
+        ):
+            if math.isfinite(value):
+                return float(value)
+            raise OptionError(f"option {name} must be finite, got {value!r}")
+    elif kind is str:
+        if isinstance(value, str):
+            return value
+    elif typing.get_origin(kind) is tuple:  # tuple[tuple[float, int], ...]: a list of pairs
+        (pair,) = {a for a in typing.get_args(kind) if a is not Ellipsis}
+        types = typing.get_args(pair)
+        if isinstance(value, list | tuple) and all(
+            isinstance(p, list | tuple) and len(p) == len(types) for p in value
+        ):
+            typed = (zip(p, types, strict=True) for p in value)
+            return tuple(tuple(_typed(name, v, t) for v, t in pair) for pair in typed)
+        shape = ", ".join(t.__name__ for t in types)
+        raise OptionError(f"option {name} must be a list of [{shape}] pairs, got {value!r}")
+    else:
+        raise TypeError(f"option {name}: unsupported option type {kind!r}")
+    want = {bool: "true or false", int: "an int", float: "a number", str: "a string"}[kind]
+    raise OptionError(f"option {name} must be {want}, got {value!r}")
+
+
+def check(name: str, value: Any, ok: bool, want: str) -> None:
+    """Raise an OptionError naming the option and the value unless `ok`."""
+    if not ok:
+        raise OptionError(f"option {name} must be {want}, got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """An algorithm's options, frozen and validated in one place (as evosax's `Params`).
+
+    Subclasses declare one typed field per option with its default and check domains in
+    `validate`; `from_dict` is the one way in (names, types), `to_dict` the one way out (JSON).
+    """
+
+    @classmethod
+    def from_dict(cls, options: Mapping[str, Any], owner: str = "") -> Options:
+        """The options from keyword values; unknown names, wrong types and bad values raise."""
+        hints = typing.get_type_hints(cls)
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(options) - set(names))
+        if unknown:
+            raise OptionError(
+                f"unknown option {unknown[0]!r} for {owner or cls.__name__}; "
+                f"valid: {', '.join(names)}"
+            )
+        return cls(**{k: _typed(k, v, hints[k]) for k, v in options.items()})
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Check each option's domain (types are checked by `from_dict`)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable values (tuples as lists) that `from_dict` reads back unchanged."""
+
+        def plain(v):
+            return [plain(x) for x in v] if isinstance(v, tuple) else v
+
+        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
 class Algorithm(abc.ABC):
-    """Base class: an ask/tell optimiser over the unit cube that maximises reward."""
+    """Base class: an ask/tell optimiser over the unit cube that maximises reward.
+
+    A subclass names its options class in `Options`; `self.config` holds the validated values.
+    """
 
     name: ClassVar[str]
+    Options: ClassVar[type[Options]] = Options
 
-    def __init__(self, dim: int):
-        if not isinstance(dim, int) or dim < 1:
+    def __init__(self, dim: int, **options: Any):
+        if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim < 1:
             raise ValueError(f"dim must be a positive int, got {dim!r}")
-        self.dim = dim
+        self.dim = int(dim)
+        self.config = self.Options.from_dict(options, owner=self.name)
 
     @property
-    @abc.abstractmethod
     def options(self) -> dict[str, Any]:
         """The constructor options (JSON-serialisable) that, with `dim`, rebuild this algorithm."""
+        return self.config.to_dict()
 
     @property
     def min_budget(self) -> int:

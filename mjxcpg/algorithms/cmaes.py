@@ -1,7 +1,7 @@
 """CMA-ES (Hansen & Ostermeier, 2001; Hansen, 2016, arXiv:1604.00772) via evosax, on the unit cube.
 
-Same initial-design handling as the GA: generation 0 is a uniform random population of
-`population_size` (30 by default), evaluated and counted in the budget. Its first `tell`
+Same initial-design handling as the GA (`evolution.Evolution`): generation 0 is a uniform random
+population of `population_size` (30 by default), evaluated and counted in the budget. Its `tell`
 initialises CMA-ES with the mean at the weighted recombination of that population's best half
 (CMA's own positive recombination weights), so the first distribution already leans towards
 the better random points; evosax then asks and tells.
@@ -18,22 +18,27 @@ an ordinary function on R^d, so its covariance and step-size updates stay unbias
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from evosax.algorithms import CMA_ES
-from flax import struct
 
-from mjxcpg.algorithms.base import Algorithm, reflect, to_fitness
+from mjxcpg.algorithms.base import Options, check, reflect
+from mjxcpg.algorithms.evolution import Evolution, State
 
 
-@struct.dataclass
-class State:
-    es: Any = None  # evosax CMA_ES state; None until generation 0 has been told
-    genotypes: Any = None  # the last asked population before reflection, (pop, d)
-    generation: int = struct.field(pytree_node=False, default=0)
+@dataclasses.dataclass(frozen=True)
+class CMAESOptions(Options):
+    """CMA-ES's options: population and the initial step size in the cube."""
+
+    population_size: int = 30
+    sigma_init: float = 0.25
+
+    def validate(self) -> None:
+        check("population_size", self.population_size, self.population_size >= 2, "an int >= 2")
+        check("sigma_init", self.sigma_init, self.sigma_init > 0.0, "> 0")
 
 
 @jax.jit
@@ -44,51 +49,22 @@ def _recombine(U: jax.Array, fitness: jax.Array, weights: jax.Array) -> jax.Arra
     return (w / jnp.sum(w)) @ U[order]
 
 
-class CMAES(Algorithm):
+class CMAES(Evolution):
     """evosax CMA-ES with a random, evaluated initial population and reflection at the cube."""
 
     name = "cmaes"
+    Options = CMAESOptions
+    lamarckian = False  # told the genotypes: f(reflect(x)) is an ordinary function on R^d
 
-    def __init__(self, dim: int, population_size: int = 30, sigma_init: float = 0.25):
-        super().__init__(dim)
-        if population_size < 2:
-            raise ValueError(f"population_size must be >= 2, got {population_size}")
-        self.population_size = int(population_size)
-        self.sigma_init = float(sigma_init)
-        self._es = CMA_ES(population_size=self.population_size, solution=jnp.zeros(dim))
-        self._params = self._es.default_params.replace(std_init=jnp.asarray(self.sigma_init))
+    def __init__(self, dim: int, **options):
+        super().__init__(dim, **options)
+        c = self.config
+        self._es = CMA_ES(population_size=c.population_size, solution=jnp.zeros(dim))
+        self._params = self._es.default_params.replace(std_init=jnp.asarray(c.sigma_init))
 
-    @property
-    def options(self) -> dict[str, Any]:
-        return {"population_size": self.population_size, "sigma_init": self.sigma_init}
-
-    @property
-    def min_budget(self) -> int:
-        return self.population_size
-
-    def init(self, key: jax.Array) -> State:
-        return State()
-
-    def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
-        if state.generation == 0:
-            genotypes = jax.random.uniform(key, (self.population_size, self.dim))
-            U = genotypes
-        else:
-            genotypes, es = self._es.ask(key, state.es, self._params)
-            U = reflect(genotypes)
-            state = state.replace(es=es)
-        return np.asarray(U, dtype=np.float64), state.replace(genotypes=genotypes)
-
-    def tell(self, key: jax.Array, state: State, U, reward) -> State:
-        if np.shape(U) != state.genotypes.shape:
-            raise ValueError(f"tell got U of shape {np.shape(U)}, asked {state.genotypes.shape}")
-        fitness = to_fitness(jnp.asarray(reward, dtype=jnp.float32))
-        if state.generation == 0:
-            mean = _recombine(state.genotypes, fitness, self._params.weights)
-            es = self._es.init(key, mean, self._params)
-        else:
-            es, _ = self._es.tell(key, state.genotypes, fitness, state.es, self._params)
-        return state.replace(es=es, generation=state.generation + 1)
+    def start(self, key: jax.Array, population: jax.Array, fitness: jax.Array):
+        mean = _recombine(population, fitness, self._params.weights)
+        return self._es.init(key, mean, self._params)
 
     def diagnostics(self, state: State) -> dict[str, np.ndarray]:
         if state.es is None:

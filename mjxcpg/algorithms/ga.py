@@ -1,8 +1,8 @@
 """Genetic algorithm: evosax's SimpleGA (Such et al., 2017) on the unit cube, as the report's GA.
 
 Population 30, as the report. Generation 0 is a uniform random population that is evaluated and
-counted in the budget: the first `ask` returns it and the first `tell` seeds evosax with its
-fitness (`SimpleGA.init(key, population, fitness, params)`). From then on evosax asks and tells.
+counted in the budget (`evolution.Evolution`, shared with CMA-ES); its `tell` seeds evosax with
+its fitness (`SimpleGA.init(key, population, fitness, params)`). From then on evosax asks and tells.
 
 Operators, set on purpose for a unit cube (evosax's defaults, mutation std 1.0 and crossover
 rate 0, are for unbounded problems):
@@ -25,81 +25,51 @@ A generation cut short by the budget is evaluated and recorded but never told (s
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 from evosax.algorithms import SimpleGA
-from flax import struct
 
-from mjxcpg.algorithms.base import Algorithm, reflect, to_fitness
-
-
-@struct.dataclass
-class State:
-    es: Any = None  # evosax SimpleGA state; None until generation 0 has been told
-    generation: int = struct.field(pytree_node=False, default=0)
+from mjxcpg.algorithms.base import Options, check
+from mjxcpg.algorithms.evolution import Evolution, State
 
 
-class GA(Algorithm):
+@dataclasses.dataclass(frozen=True)
+class GAOptions(Options):
+    """The GA's options (defaults: the report's population, operators set for the cube)."""
+
+    population_size: int = 30
+    mutation_std: float = 0.1
+    crossover_rate: float = 0.5
+
+    def validate(self) -> None:
+        check("population_size", self.population_size, self.population_size >= 2, "an int >= 2")
+        check("mutation_std", self.mutation_std, self.mutation_std >= 0.0, ">= 0")
+        check("crossover_rate", self.crossover_rate, 0.0 <= self.crossover_rate <= 1.0, "in [0, 1]")
+
+
+class GA(Evolution):
     """evosax SimpleGA with a random, evaluated initial population and reflection at the cube."""
 
     name = "ga"
+    Options = GAOptions
+    lamarckian = True  # the reflected child is what evosax stores
 
-    def __init__(
-        self,
-        dim: int,
-        population_size: int = 30,
-        mutation_std: float = 0.1,
-        crossover_rate: float = 0.5,
-    ):
-        super().__init__(dim)
-        if population_size < 2:
-            raise ValueError(f"population_size must be >= 2, got {population_size}")
-        self.population_size = int(population_size)
-        self.mutation_std = float(mutation_std)
-        self.crossover_rate = float(crossover_rate)
+    def __init__(self, dim: int, **options):
+        super().__init__(dim, **options)
+        c = self.config
         self._es = SimpleGA(
-            population_size=self.population_size,
+            population_size=c.population_size,
             solution=jnp.zeros(dim),
-            std_schedule=optax.constant_schedule(self.mutation_std),
+            std_schedule=optax.constant_schedule(c.mutation_std),
         )
-        self._params = self._es.default_params.replace(crossover_rate=self.crossover_rate)
+        self._params = self._es.default_params.replace(crossover_rate=c.crossover_rate)
 
-    @property
-    def options(self) -> dict[str, Any]:
-        return {
-            "population_size": self.population_size,
-            "mutation_std": self.mutation_std,
-            "crossover_rate": self.crossover_rate,
-        }
-
-    @property
-    def min_budget(self) -> int:
-        return self.population_size
-
-    def init(self, key: jax.Array) -> State:
-        return State()
-
-    def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
-        if state.generation == 0:
-            U = jax.random.uniform(key, (self.population_size, self.dim))
-        else:
-            population, es = self._es.ask(key, state.es, self._params)
-            U = reflect(population)
-            state = state.replace(es=es)
-        return np.asarray(U, dtype=np.float64), state
-
-    def tell(self, key: jax.Array, state: State, U, reward) -> State:
-        U = jnp.asarray(U, dtype=jnp.float32)
-        fitness = to_fitness(jnp.asarray(reward, dtype=jnp.float32))
-        if state.generation == 0:
-            es = self._es.init(key, U, fitness, self._params)
-        else:
-            es, _ = self._es.tell(key, U, fitness, state.es, self._params)
-        return state.replace(es=es, generation=state.generation + 1)
+    def start(self, key: jax.Array, population: jax.Array, fitness: jax.Array):
+        return self._es.init(key, population, fitness, self._params)
 
     def diagnostics(self, state: State) -> dict[str, np.ndarray]:
         if state.es is None:

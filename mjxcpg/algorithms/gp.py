@@ -40,6 +40,7 @@ nor to any prediction; the code compiles once per bucket, not once per batch.
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import equinox as eqx
 import gpjax as gpx
@@ -243,6 +244,41 @@ def condition(h: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask
     K = _masked_gram(h, X, mask)
     L = jnp.linalg.cholesky(K)
     K_inv = jsl.cho_solve((L, True), jnp.eye(K.shape[0], dtype=K.dtype))
+    K_inv = 0.5 * (K_inv + K_inv.T) * (mask[:, None] * mask[None, :])
+    alpha = K_inv @ ((y_std - h.mean) * mask)
+    return Posterior(X=X, mask=mask, hypers=h, alpha=alpha, K_inv=K_inv)
+
+
+@partial(jax.jit, static_argnames="q")
+def extend(
+    h: Hypers, K_inv: Float[Array, "N N"], X: Float[Array, "N d"], y_std: Float[Array, " N"],
+    mask, n_old, *, q: int
+) -> Posterior:  # fmt: skip
+    """The GP with hyperparameters `h` conditioned on padded data whose first `n_old` rows have
+    the inverse `K_inv` (zero elsewhere) and whose rows n_old .. n_old + q - 1 are new (those
+    with mask 1), by a rank-q block update instead of a new factorisation.
+
+    With B = k(X_old, X_new), S = k(X_new, X_new) + noise I - B^T K^-1 B (the Schur complement)
+    and V = K^-1 B - E (E the new rows' unit columns), the new inverse is K^-1 + V S^-1 V^T:
+    about 4 N^2 q flops (0.33 GFLOP at N = 1280, q = 50) against ~2.3 N^3 (4.8 GFLOP) for a
+    factorisation and inverse. Round-off grows with each update, so BO refactors at every refit.
+    """
+    h = jax.tree.map(jnp.asarray, h)
+    N = X.shape[0]
+    new = n_old + jnp.arange(q)
+    valid = jnp.where(new < N, mask[jnp.minimum(new, N - 1)], 0.0)
+    old = (jnp.arange(N) < n_old).astype(X.dtype)
+    Xq = X[jnp.minimum(new, N - 1)]
+    Kb = matern52(X, Xq, h.lengthscale, h.variance) * (old[:, None] * valid[None, :])
+    C = matern52(Xq, Xq, h.lengthscale, h.variance) * (valid[:, None] * valid[None, :])
+    C = C + jnp.diag(valid * h.noise + (1.0 - valid))
+    W = K_inv @ Kb
+    S = C - Kb.T @ W
+    E = (jnp.arange(N)[:, None] == new[None, :]).astype(X.dtype) * valid[None, :]
+    V = W - E
+    L = jnp.linalg.cholesky(0.5 * (S + S.T))
+    VS = jsl.cho_solve((L, True), V.T).T
+    K_inv = K_inv + VS @ V.T
     K_inv = 0.5 * (K_inv + K_inv.T) * (mask[:, None] * mask[None, :])
     alpha = K_inv @ ((y_std - h.mean) * mask)
     return Posterior(X=X, mask=mask, hypers=h, alpha=alpha, K_inv=K_inv)

@@ -7,8 +7,8 @@ sequence, so batch i holds points [i*b, (i+1)*b) of it whatever the batch size b
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
-from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -16,7 +16,7 @@ import numpy as np
 from flax import struct
 from scipy.stats import qmc
 
-from mjxcpg.algorithms.base import Algorithm, seed_from_key
+from mjxcpg.algorithms.base import Algorithm, Options, check, seed_from_key
 
 
 @struct.dataclass
@@ -25,28 +25,37 @@ class State:
     seed: jax.Array  # the Sobol scrambling seed (unused for uniform sampling)
 
 
+@dataclasses.dataclass(frozen=True)
+class RandomOptions(Options):
+    """Random search's options: batches of 50 uniform points (the report's baseline)."""
+
+    batch_size: int = 50
+    sobol: bool = False
+
+    def validate(self) -> None:
+        check("batch_size", self.batch_size, self.batch_size >= 1, "an int >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class SobolOptions(RandomOptions):
+    """Sobol' search's options: batches of 64 (a power of two keeps the sequence balanced)."""
+
+    batch_size: int = 64
+    sobol: bool = True
+
+
 class RandomSearch(Algorithm):
     """Uniform (or scrambled-Sobol) random search in batches of `batch_size`."""
 
     name = "random"
-
-    def __init__(self, dim: int, batch_size: int = 50, sobol: bool = False):
-        super().__init__(dim)
-        if batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-        self.batch_size = int(batch_size)
-        self.sobol = bool(sobol)
-
-    @property
-    def options(self) -> dict[str, Any]:
-        return {"batch_size": self.batch_size, "sobol": self.sobol}
+    Options = RandomOptions
 
     def init(self, key: jax.Array) -> State:
         return State(asked=jnp.asarray(0), seed=jnp.asarray(seed_from_key(key)))
 
     def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
-        n = self.batch_size
-        if self.sobol:
+        n = self.config.batch_size
+        if self.config.sobol:
             sampler = qmc.Sobol(self.dim, scramble=True, seed=int(state.seed))
             if int(state.asked) > 0:  # scipy's fast_forward(0) underflows
                 sampler.fast_forward(int(state.asked))
@@ -66,6 +75,4 @@ class SobolSearch(RandomSearch):
     """Random search on a scrambled Sobol' sequence (`RandomSearch(sobol=True)`)."""
 
     name = "sobol"
-
-    def __init__(self, dim: int, batch_size: int = 64, sobol: bool = True):
-        super().__init__(dim, batch_size=batch_size, sobol=sobol)
+    Options = SobolOptions
