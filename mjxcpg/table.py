@@ -22,12 +22,13 @@ PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
 
 
 def _param_names(meta: dict, d: int) -> list[str]:
-    ranges = (meta.get("space") or {}).get("ranges")
-    if isinstance(ranges, dict) and len(ranges) == d:
-        return list(ranges)  # the space's own order (SearchSpace.to_dict keeps it)
+    """The run's parameter names in its space's order (meta.json's keys are sorted)."""
     from mjxcpg.space import SearchSpace
 
-    names = list(SearchSpace.default().names)
+    try:
+        names = list(SearchSpace.from_config(meta["space"]).names)
+    except (KeyError, TypeError, ValueError):  # a run without a recorded space: the default
+        names = list(SearchSpace.default().names)
     return names if len(names) == d else [f"p{i}" for i in range(d)]
 
 

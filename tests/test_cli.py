@@ -96,3 +96,68 @@ def test_evaluate_best_of_a_run(tmp_path, capsys):
 def test_evaluate_best_of_a_missing_run_names_it(tmp_path, capsys):
     assert main(["evaluate", "--best", str(tmp_path / "nowhere"), "--backend", "native"]) == 2
     assert "nowhere" in capsys.readouterr().err
+
+
+def _search(out, *extra):
+    args = ["search", "--algo", "random", "--budget", "10", "--option", "batch_size=5"]
+    return main([*args, "--out", str(out), "--backend", "native", "--horizon", "5", *extra])
+
+
+def test_table_csv_has_one_row_per_evaluation_with_physical_parameters(tmp_path, capsys):
+    import csv
+
+    from mjxcpg.history import History
+    from mjxcpg.space import SearchSpace
+
+    assert _search(tmp_path / "run") == 0
+    assert main(["table", str(tmp_path / "run"), "--out", str(tmp_path / "t.csv")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "t.csv")))
+    names = SearchSpace.default().names
+    assert list(rows[0])[:4] == ["algorithm", "seed", "index", "batch"]
+    assert set(rows[0]) >= {*names, "reward", "fell", "steps", "dx", "dy", "diverged"}
+    h = History.load(tmp_path / "run")
+    assert [int(r["index"]) for r in rows] == list(range(10))
+    assert [float(r["reward"]) for r in rows] == h.reward.tolist()  # full precision
+    assert [float(r[names[0]]) for r in rows] == h["params"][:, 0].tolist()
+    assert {r["algorithm"] for r in rows} == {"random"} and rows[7]["batch"] == "1"
+
+
+def test_table_of_a_comparison_holds_every_run(tmp_path, capsys):
+    import csv
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        'algos = ["random", "sobol"]\nbudget = 10\nseeds = 2\nhorizon = 5\nbackend = "native"\n'
+        "[options.random]\nbatch_size = 5\n[options.sobol]\nbatch_size = 5\n"
+    )
+    assert main(["compare", "--config", str(cfg), "--out", str(tmp_path / "cmp")]) == 0
+    assert main(["table", str(tmp_path / "cmp"), "--out", str(tmp_path / "t.csv")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "t.csv")))
+    runs = {(r["algorithm"], r["seed"]) for r in rows}
+    assert len(rows) == 40 and runs == {(a, s) for a in ("random", "sobol") for s in ("0", "1")}
+
+
+def test_search_resume_continues_the_same_run(tmp_path, capsys):
+    assert _search(tmp_path / "run") == 0
+    args = ["search", "--algo", "random", "--budget", "20", "--option", "batch_size=5"]
+    argv = [*args, "--out", str(tmp_path / "run"), "--backend", "native", "--horizon", "5"]
+    assert main([*argv, "--resume"]) == 0
+    from mjxcpg.history import History
+
+    h = History.load(tmp_path / "run")
+    assert h.n == 20 and set(h["steps"].tolist()) <= set(range(6))
+    assert h.meta["walk"]["horizon"] == 5 and h.meta["model"]["file"] == "nao.xml"
+
+
+def test_evaluate_export_writes_and_says_when_the_walk_fell(tmp_path, capsys):
+    # Largest gains throw NAO over within the horizon.
+    fall = "1,1,1,1,1,1,-0.6,0.5,-0.5,1"
+    out = tmp_path / "walk.json"
+    argv = ["evaluate", "--params", fall, "--backend", "native", "--horizon", "200"]
+    assert main([*argv, "--export", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    err = capsys.readouterr().err
+    if doc["simulated"]["fell"]:
+        assert doc["fell"].startswith("the simulated walk fell after") and "note: " in err
+    else:
+        assert doc["fell"] is None

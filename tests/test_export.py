@@ -27,7 +27,7 @@ def test_export_angles_within_limits_and_times_at_control_period(trace, space, t
     for name, angles, times in zip(doc["names"], doc["angleLists"], doc["timeLists"], strict=True):
         lo, hi = doc["joint_limits"][name]
         assert lo <= min(angles) and max(angles) <= hi, name
-        assert len(angles) == len(times) == 150
+        assert len(angles) == len(times) == doc["simulated"]["steps"]  # up to a fall, if any
         np.testing.assert_allclose(np.diff(times), 0.01)
     assert doc["params"]["GAIN1"] == pytest.approx(WALKER[0])
 
@@ -64,3 +64,21 @@ def test_robustness_perturbations_change_the_walk(space):
     r = np.array(out["rewards"])[0]
     assert np.all(np.isfinite(r)) and np.ptp(r) > 1e-4
     assert 0.0 <= out["fraction_at_or_above_0.1"] <= 1.0
+
+
+def test_non_finite_angles_are_refused_by_joint_and_sample():
+    angles = np.zeros((4, len(CPG_JOINTS)))
+    angles[2, CPG_JOINTS.index("RHipPitch")] = np.nan
+    with pytest.raises(LimitError, match="RHipPitch sample 2: nan rad is not a finite angle"):
+        check_limits(CPG_JOINTS, angles)
+
+
+def test_a_walk_that_fell_says_when(trace):
+    from dataclasses import replace
+
+    from mjxcpg.export import fall_note
+
+    assert fall_note(trace) is None if not trace.result["fell"] else True
+    fell = replace(trace, result={**trace.result, "fell": True, "steps": 120})
+    assert fall_note(fell).startswith("the simulated walk fell after 1.20 s (120 control steps)")
+    assert naoqi_trajectory(fell)["fell"] == fall_note(fell)

@@ -1,0 +1,65 @@
+"""The package's shape: no import cycles, nothing imports the CLI, and a light `import mjxcpg`."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+PACKAGE = Path(__file__).parent.parent / "mjxcpg"
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _graph() -> dict[str, set[str]]:
+    """Module -> the package modules it imports (anywhere in it: lazy imports count too)."""
+    mods = {_module(p): p for p in PACKAGE.rglob("*.py")}
+    graph = {}
+    for name, path in mods.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("mjxcpg"):
+                for a in node.names:  # `from pkg import sub` imports the submodule
+                    sub = f"{node.module}.{a.name}"
+                    deps.add(sub if sub in mods else node.module)
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name.startswith("mjxcpg")}
+        graph[name] = {d for d in deps if d in mods and d != name}
+    return graph
+
+
+def test_no_module_imports_the_cli():
+    assert [m for m, deps in _graph().items() if "mjxcpg.cli" in deps] == []
+
+
+def test_the_import_graph_outside_the_algorithms_has_no_cycles():
+    graph = {m: d for m, d in _graph().items() if not m.startswith("mjxcpg.algorithms")}
+    graph.pop("mjxcpg", None)  # the lazy public API names everything on purpose
+    done, path = set(), []
+
+    def visit(m):
+        assert m not in path, " -> ".join([*path[path.index(m) :], m])
+        if m in done or m not in graph:
+            return
+        path.append(m)
+        for d in sorted(graph[m]):
+            visit(d)
+        path.pop()
+        done.add(m)
+
+    for m in sorted(graph):
+        visit(m)
+
+
+def test_import_mjxcpg_is_light_and_has_a_version():
+    code = (
+        "import sys, mjxcpg; "
+        "print(mjxcpg.__version__, 'jax' in sys.modules, 'mujoco' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == [metadata.version("mjxcpg"), "False", "False"]
