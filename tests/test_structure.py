@@ -63,3 +63,28 @@ def test_import_mjxcpg_is_light_and_has_a_version():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == [metadata.version("mjxcpg"), "False", "False"]
+
+
+# import name -> distribution name, where they differ
+_DISTRIBUTION = {"PIL": "pillow"}
+
+
+def test_every_package_imported_directly_is_declared():
+    import re
+    import tomllib
+
+    project = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["project"]
+    specs = project["dependencies"] + [
+        d for ds in project["optional-dependencies"].values() for d in ds
+    ]
+    declared = {re.split(r"[\[<>=!~ ;]", s, maxsplit=1)[0].lower() for s in specs}
+    imported = set()
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                imported |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                imported.add(node.module.split(".")[0])
+    third_party = {m for m in imported if m not in sys.stdlib_module_names and m != "mjxcpg"}
+    missing = sorted(m for m in third_party if _DISTRIBUTION.get(m, m).lower() not in declared)
+    assert missing == []
