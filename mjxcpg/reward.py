@@ -3,8 +3,8 @@
 r = k_x·(x_T − x_0) + k_y·|y_T − y_0| + k_p·isFall, with (x, y) the midpoint of both feet in
 world coordinates, T the last control step before termination, k_x = 1, k_y = −0.2, k_p = −0.5.
 
-Both functions use only arithmetic and comparisons, so the MJX backend calls them on traced JAX
-arrays and the native backend on NumPy arrays: one definition serves both.
+Every function here uses only arithmetic, comparisons and indexing, so the MJX backend calls them
+on traced JAX arrays and the native backend on NumPy arrays: one definition serves both.
 """
 
 from __future__ import annotations
@@ -50,3 +50,8 @@ def is_sane(qpos, qvel):
 def reward(dx, dy, fell):
     """The report's reward from the feet-midpoint displacement and the fall flag."""
     return K_X * dx + K_Y * abs(dy) + K_P * fell
+
+
+def feet_midpoint(site_xpos, sole_sites):
+    """(x, y) midpoint of the two soles from site positions (…, nsite, 3) -> (…, 2)."""
+    return site_xpos[..., sole_sites, :2].mean(axis=-2)

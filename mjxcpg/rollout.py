@@ -13,8 +13,8 @@ the first `ramp_steps` control steps (0.5 s by default, counted in the 600) the 
 smoothly from the stand pose to the CPG's: target = stand + s(t)·(cpg − stand), s the smoothstep
 from 0 to 1. The CPG itself runs from step 0, so the gait is already in phase when the blend ends.
 
-Everything here handles one candidate; `evaluator.py` adds batching (vmap), bucketing and
-sharding in one place. The model is an argument, so a batch of perturbed models vmaps too.
+Everything here handles one candidate; the backends (`mjxcpg/backends/`) add batching (vmap),
+bucketing and sharding. The model is an argument, so a batch of perturbed models vmaps too.
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ class WalkState:
 
 @struct.dataclass
 class WalkResult:
-    """What a finished (or frozen) walk scores; fields are scalars per candidate."""
+    """What walks score: scalars for one walk inside JAX, (N,) NumPy arrays for a batch."""
 
     reward: jax.Array
     fell: jax.Array
@@ -142,8 +142,45 @@ class WalkResult:
     dx: jax.Array
     dy: jax.Array
 
+    def as_dict(self) -> dict:
+        """Fields by name (the search loop records every one)."""
+        return {f: getattr(self, f) for f in FIELDS}
+
+    def __len__(self) -> int:
+        return len(self.reward)
+
+    @classmethod
+    def empty(cls, n: int) -> WalkResult:
+        """Host results with every field allocated and zeroed (filled in as walks finish)."""
+        return cls(
+            reward=np.zeros(n, np.float64),
+            fell=np.zeros(n, bool),
+            diverged=np.zeros(n, bool),
+            steps=np.zeros(n, np.int32),
+            dx=np.zeros(n, np.float64),
+            dy=np.zeros(n, np.float64),
+        )
+
+    def put(self, rows, res: WalkResult, sel=...) -> None:
+        """Write rows `sel` of a batched result into rows `rows` of these host results."""
+        for f in FIELDS:
+            getattr(self, f)[rows] = np.asarray(getattr(res, f))[sel]
+
 
 FIELDS = ("reward", "fell", "diverged", "steps", "dx", "dy")
+
+
+def result(xy, xy0, fell, diverged, steps) -> WalkResult:
+    """Score walks from their final feet midpoint: the one scoring helper of both backends."""
+    dx, dy = xy[..., 0] - xy0[..., 0], xy[..., 1] - xy0[..., 1]
+    return WalkResult(
+        reward=reward.reward(dx, dy, fell.astype(dx.dtype)),
+        fell=fell,
+        diverged=diverged,
+        steps=steps,
+        dx=dx,
+        dy=dy,
+    )
 
 
 def stand_data(model: mujoco.MjModel) -> mjx.Data:
@@ -227,17 +264,8 @@ def score(model: mjx.Model, state: WalkState, xy0: jax.Array, ctl: Controls) -> 
     """The report's reward of a walk as it stands now (final once it is frozen or done)."""
     # mjx.step leaves site positions of the state before its last substep; recompute them.
     data = mjx.kinematics(model, state.data)
-    xy = jnp.mean(data.site_xpos[ctl.sole_sites, :2], axis=0)
-    dx, dy = xy[0] - xy0[0], xy[1] - xy0[1]
-    fell = ~state.alive
-    return WalkResult(
-        reward=reward.reward(dx, dy, fell.astype(jnp.float32)),
-        fell=fell,
-        diverged=state.diverged,
-        steps=state.steps,
-        dx=dx,
-        dy=dy,
-    )
+    xy = reward.feet_midpoint(data.site_xpos, ctl.sole_sites)
+    return result(xy, xy0, ~state.alive, state.diverged, state.steps)
 
 
 def start_xy(model: mujoco.MjModel) -> np.ndarray:
@@ -246,7 +274,7 @@ def start_xy(model: mujoco.MjModel) -> np.ndarray:
     d.qpos[:] = stand_qpos(model)
     mujoco.mj_kinematics(model, d)
     idx = RobotIndex.build(model, cpg.CPG_JOINTS)
-    return d.site_xpos[idx.sole_sites, :2].mean(axis=0)
+    return reward.feet_midpoint(d.site_xpos, np.asarray(idx.sole_sites))
 
 
 def rollout(

@@ -12,6 +12,7 @@ from mjxcpg import reward
 from mjxcpg.evaluator import Evaluator, bucket_size
 from mjxcpg.robot import load_model
 from mjxcpg.rollout import WalkConfig
+from mjxcpg.space import SearchSpace
 
 SHORT = WalkConfig(horizon=60, ramp_steps=20)
 BUCKETS = (4, 16)  # small buckets keep compiles cheap; multiples of the 2 test devices
@@ -56,12 +57,15 @@ def test_evaluator_result_fields_and_shapes(mjx_short, params):
     np.testing.assert_allclose(res.reward, expected, rtol=1e-6, atol=1e-7)
 
 
-def test_batched_equals_single_rollouts(mjx_short, params):
+@pytest.mark.parametrize("name", ["mjx_short", "native_short"])
+def test_batched_equals_single_rollouts(name, params, request):
     """A candidate's result is the same alone or with others (padding and bucket included)."""
-    batch = mjx_short(params)
+    ev = request.getfixturevalue(name)
+    batch = ev(params)
     for i in range(len(params)):
-        one = mjx_short(params[i])
+        one = ev(params[i])
         assert one.steps[0] == batch.steps[i]
+        assert one.fell[0] == batch.fell[i]
         np.testing.assert_allclose(one.reward[0], batch.reward[i], atol=1e-5)
 
 
@@ -120,24 +124,36 @@ def test_mjx_and_native_agree_on_a_short_horizon(space, params):
     np.testing.assert_array_equal(a.fell, b.fell)
 
 
+def _standing_sets(space, n):
+    """Sets that stand for 6 s: every gain at its floor, biases that keep the soles flat."""
+    x = np.tile(space.low, (n, 1))
+    x[:, 6:9] = (-0.2, 0.4, -0.2)  # BIAS1..3: hip, knee, ankle pitch of a flat-footed crouch
+    x[:, 9] = np.linspace(0.2, 0.8, n)  # BIAS4: the arms, which do not tip the robot
+    return x
+
+
 def test_mjx_and_native_agree_on_falls_over_the_full_horizon(space):
-    """Fall / no-fall agreement over 6 s on random candidates. Falls are chaotic (float32 vs
-    float64 round-off grows), so agreement is a rate; it is printed for the record."""
-    x = space.sample(np.random.default_rng(7), 16)
-    kw = dict(space=space, buckets=(16,), chunk=100)
+    """Over 6 s both backends keep the standing sets up and drop the decisive fallers (sets that
+    fall within 1.5 s on native; later falls are chaotic, float32 vs float64, and left out)."""
+    pool = space.sample(np.random.default_rng(7), 12)
+    kw = dict(space=space, buckets=(8,), chunk=100)
+    native = Evaluator(backend="native", **kw)
+    early = pool[(native(pool).steps < 150)][:4]
+    assert len(early) == 4
+    x = np.concatenate([_standing_sets(space, 4), early])
     a = Evaluator(backend="mjx", **kw)(x)
-    b = Evaluator(backend="native", **kw)(x)
-    rate = float((a.fell == b.fell).mean())
-    print(f"MJX-native fall agreement over 600 steps: {rate:.2f} of {len(x)}")
-    assert rate >= 0.8
+    b = native(x)
+    np.testing.assert_array_equal(b.fell, [False] * 4 + [True] * 4)
+    np.testing.assert_array_equal(a.fell, b.fell)
+    np.testing.assert_allclose(a.reward[:4], b.reward[:4], atol=2e-3)
 
 
 def test_no_recompile_within_a_bucket(mjx_short, params):
     mjx_short(params[:3])  # warm: bucket 4
-    sizes = {n: f._cache_size() for n, f in mjx_short._runs.items()}
+    sizes = {n: f._cache_size() for n, f in mjx_short.impl.runs.items()}
     mjx_short(params[:4])  # same bucket, other rows
     mjx_short(params[1:2])  # one row: same bucket
-    assert {n: f._cache_size() for n, f in mjx_short._runs.items()} == sizes
+    assert {n: f._cache_size() for n, f in mjx_short.impl.runs.items()} == sizes
 
 
 def test_bucket_sizes():
@@ -153,8 +169,25 @@ def test_more_rows_than_the_largest_bucket(mjx_short, space):
     np.testing.assert_allclose(res.reward[17], one.reward[0], atol=1e-5)
 
 
-def test_batch_is_sharded_over_both_cpu_devices():
-    assert jax.device_count() == 2  # conftest asks XLA for two host devices
+def test_batch_is_split_over_both_cpu_devices(mjx_short, space):
+    """The walks' state lives half on each of the two host devices conftest asks XLA for."""
+    p = mjx_short.impl.place(mjx_short._params(space.sample(np.random.default_rng(1), 3)))
+    qpos = mjx_short.impl.init(p).data.qpos  # bucket 4: two walks per device
+    shards = qpos.addressable_shards
+    assert {s.device for s in shards} == set(jax.devices()) and len(jax.devices()) == 2
+    assert [s.data.shape[0] for s in shards] == [2, 2]
+
+
+@pytest.mark.parametrize("backend", ["native", "mjx"])
+def test_non_finite_controls_are_a_diverged_fall(backend, space):
+    """k_f = 0.01 sends the CPG's targets to NaN from step 62: a diverged fall on both backends
+    (MuJoCo C would zero the controls and report a healthy walk)."""
+    slow = SearchSpace.from_config({"fixed": {"kf": 0.01}})
+    cfg = WalkConfig(horizon=80, ramp_steps=SHORT.ramp_steps)  # SHORT's compiled programs
+    ev = Evaluator(space=slow, backend=backend, cfg=cfg, buckets=BUCKETS, chunk=20)
+    res = ev(_standing_sets(space, 1))
+    assert res.diverged[0] and res.fell[0]
+    assert 50 < res.steps[0] < 80 and np.isfinite(res.reward[0])
 
 
 def test_use_cpu_cores_sets_device_count_before_jax_starts():

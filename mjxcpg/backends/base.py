@@ -1,0 +1,65 @@
+"""What every backend shares: the model's controller constants and the one walk entry point."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from mjxcpg import rollout
+from mjxcpg.cpg import CPGParams
+from mjxcpg.rollout import WalkResult
+
+
+def bucket_size(n: int, buckets: Sequence[int]) -> int:
+    """The smallest bucket holding n (the largest when none does)."""
+    for b in buckets:
+        if n <= b:
+            return b
+    return buckets[-1]
+
+
+class Backend:
+    """Walks batches of CPG parameter sets on one model; subclasses supply the physics."""
+
+    name = "base"
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        cfg: rollout.WalkConfig,
+        buckets: Sequence[int],
+        chunk: int,
+        nthread: int = 0,
+    ):
+        if chunk < 1:
+            raise ValueError(f"chunk must be at least 1 control step, got {chunk}")
+        self.model = model
+        self.cfg = cfg
+        self.buckets = tuple(buckets)
+        self.chunk = chunk
+        self.nthread = nthread
+        self.n_sub = rollout.substeps(model, cfg)
+        self.ctl = rollout.Controls.build(model)
+        self.xy0 = rollout.start_xy(model)
+
+    def walk(self, params: CPGParams) -> WalkResult:
+        """Walk a batch: params with leaves (N, ...) on the host; host results (N,)."""
+        raise NotImplementedError
+
+    def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
+        """One walk (leaves (1, ...)): its result (1,), qpos (horizon, nq) after each control
+        step and the CPG targets (horizon, 12); rows past the result's steps are unused."""
+        raise NotImplementedError
+
+    def perturbed(
+        self,
+        params: CPGParams,
+        fields: dict[str, np.ndarray],
+        qpos_noise: np.ndarray | None = None,
+    ) -> WalkResult:
+        """Walk each row on its own perturbed model (model field -> (N, ...) values)."""
+        raise ValueError(
+            f"perturbed models run on the native backend (backend='native'), not {self.name!r}"
+        )

@@ -1,0 +1,138 @@
+"""The native backend: the same model, CPG code and reward on MuJoCo C through `mujoco.batch`.
+
+All cores step the robots still standing; the CPG runs jitted and vmapped between the control
+steps. It is the reference for correctness (float64) and the fast CPU path.
+"""
+
+from __future__ import annotations
+
+import jax
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from mjxcpg import constants as C
+from mjxcpg import cpg, reward, rollout
+from mjxcpg.backends.base import Backend, bucket_size
+from mjxcpg.cpg import CPGParams
+from mjxcpg.rollout import WalkResult
+
+# MuJoCo C resets a simulation whose qpos, qvel or qacc turns bad and counts a warning; a rise in
+# these counters (mjtWarning BADQPOS, BADQVEL, BADQACC) is the backend's divergence signal.
+_BAD_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    ]
+)
+
+
+class NativeBackend(Backend):
+    """MuJoCo C on all cores via `mujoco.batch`, fallen robots skipped one by one."""
+
+    name = "native"
+
+    def __init__(self, model, cfg, buckets, chunk, nthread=0):
+        super().__init__(model, cfg, buckets, chunk, nthread)
+        ctl = self.ctl
+        self._control = jax.jit(
+            jax.vmap(
+                lambda p, s, h, t: rollout.control(p, s, h, t, ctl, cfg),
+                in_axes=(0, 0, 0, None),
+            )
+        )
+
+    def walk(self, params: CPGParams) -> WalkResult:
+        return self._walk(params)
+
+    def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
+        frames: list = []
+        out = self._walk(params, record=frames)
+        qpos = np.stack([f[0][0] for f in frames])
+        target = np.stack([f[1][0] for f in frames])
+        return out, qpos, target
+
+    def perturbed(self, params, fields, qpos_noise=None) -> WalkResult:
+        """`mujoco.batch` keeps per-walk model fields, so the N walks run as one batched call."""
+        return self._walk(params, fields=fields, qpos_noise=qpos_noise)
+
+    def _walk(
+        self,
+        params: CPGParams,
+        record: list | None = None,
+        fields: dict[str, np.ndarray] | None = None,
+        qpos_noise: np.ndarray | None = None,
+    ) -> WalkResult:
+        """Walk on MuJoCo C; with `record`, append (qpos (n, nq), targets (n, 12)) per step.
+
+        `fields` gives model fields per walk ({"geom_friction": (n, ngeom, 3), ...}) and
+        `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations.
+        """
+        n = len(params.kf)
+        # the CPG program compiles per padded size: buckets as for MJX, larger batches as is
+        b = bucket_size(n, self.buckets) if n <= self.buckets[-1] else n
+        pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
+        params = jax.tree.map(lambda a: np.asarray(a)[pad], params)
+        cpg_state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))
+        m = self.model
+        sim = mujoco.batch.Batch(m, n, nthread=self.nthread)
+        for name, values in (fields or {}).items():
+            sim.expand(name)[...] = values
+        if fields:
+            sim.set_const()  # masses feed derived constants (subtree masses, inertias)
+        sim.reset(keyframe=m.key(C.STAND_KEYFRAME).id)
+        qpos, qvel, ctrl, state = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl"), sim.state
+        # outputs are copied out only for fields bound before the call that computes them
+        site_xpos = sim.bind("site_xpos")
+        sites = np.asarray(self.ctl.sole_sites)
+        if qpos_noise is not None:
+            qpos += qpos_noise
+            sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+            xy0 = reward.feet_midpoint(site_xpos, sites)
+        else:
+            xy0 = np.broadcast_to(self.xy0, (n, 2))
+        hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
+        alive = np.ones(n, bool)
+        diverged = np.zeros(n, bool)
+        steps = np.zeros(n, np.int32)
+        bad = sim.warning[:, _BAD_WARNINGS, 1].sum(axis=1).copy()
+        for t in range(self.cfg.horizon):
+            ids = np.flatnonzero(alive)
+            if len(ids) == 0:
+                break
+            hip = np.zeros((b, 2), np.float32)
+            hip[:n] = qpos[:, hip_adr]
+            cpg_state, target = self._control(params, cpg_state, hip, t)
+            target = np.asarray(target)  # one device-to-host copy per control step
+            # MuJoCo C zeroes a non-finite control and carries on; MJX's state turns non-finite.
+            # Either way the walk diverged: it ends here, before the bad control is applied.
+            sane = np.isfinite(target[ids]).all(axis=1)
+            if not sane.all():
+                diverged[ids[~sane]] = True
+                alive[ids[~sane]] = False
+                ids = ids[sane]
+                if len(ids) == 0:
+                    break
+            ctrl[ids] = target[ids]
+            saved = state[ids].copy()
+            try:
+                sim.step(ids, nstep=self.n_sub)
+                failed = np.zeros(len(ids), bool)
+            except mujoco.batch.SimulationError as err:  # these kept their pre-call state
+                failed = np.isin(ids, err.ids)
+            now_bad = sim.warning[:, _BAD_WARNINGS, 1].sum(axis=1)
+            finite = reward.is_sane(qpos[ids], qvel[ids])
+            ok = ~failed & finite & (now_bad[ids] == bad[ids])
+            if not ok.all():  # restore the last finite state; the walk is over
+                state[ids[~ok]] = saved[~ok]
+                diverged[ids[~ok]] = True
+                bad = now_bad.copy()
+            steps[ids[ok]] += 1
+            if record is not None:
+                record.append((qpos.copy(), target[:n][:, self.ctl.cpg_act]))
+            fallen = reward.is_fallen(qpos[ids, 0:3], qpos[ids, 3:7])
+            alive[ids] = ok & ~fallen
+        sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+        xy = reward.feet_midpoint(site_xpos, sites)
+        return rollout.result(xy, xy0, ~alive, diverged, steps)
