@@ -1,4 +1,6 @@
-"""The `mjxcpg` command line: the package's one error boundary.
+"""mjxcpg: tune a CPG walk for a simulated NAO by batched black-box search.
+
+The command line, and the package's one error boundary.
 
 Start-up order matters: XLA reads its device count and MuJoCo its GL backend when first
 imported, so `main` sets both (and the compilation cache) before importing anything that
@@ -245,13 +247,17 @@ def _options(pairs: list[str] | None) -> dict:
     return out
 
 
+def _counts_text(counts: dict) -> str:
+    from mjxcpg.metrics import short_label
+
+    return "  ".join(f"{short_label(line)} {n:4d}" for line, n in counts.items())
+
+
 def _print_progress(p: dict) -> None:
-    c = p["counts"]
     tag = " (replayed from disk)" if p["replayed"] else ""
     _say(
         f"[{p['algorithm']}] {p['done']:5d}/{p['budget']}  best {p['best_reward']:+.3f}  "
-        f"fell(<-0.1) {c[-0.1]:4d}  >=0.07 {c[0.07]:3d}  >=0.1 {c[0.1]:3d}  "
-        f"batch {p['wall_time']:.1f} s{tag}"
+        f"{_counts_text(p['counts'])}  batch {p['wall_time']:.1f} s{tag}"
     )
 
 
@@ -288,7 +294,7 @@ def cmd_search(args) -> int:
     counts = final_counts(history["reward_told"])
     print(
         f"{args.algo}: {history.n} evaluations, best {history['reward_told'].max():+.3f}; "
-        f"< -0.1: {counts[-0.1]}, >= 0.07: {counts[0.07]}, >= 0.1: {counts[0.1]}  ({args.out})"
+        f"{_counts_text(counts)}  ({args.out})"
     )
     return EXIT_OK
 
@@ -410,9 +416,11 @@ def cmd_table(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for the tests)."""
     from mjxcpg.algorithms import ALGORITHMS
+    from mjxcpg.compare import CompareConfig
     from mjxcpg.objective import backend_names
 
     algos = ", ".join(ALGORITHMS)
+    report = CompareConfig.__dataclass_fields__  # the report's defaults: budget, seeds
     p = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -435,7 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser("sweep", help="uniform random parameter sets: reward distribution")
-    s.add_argument("-n", type=_positive, default=1200)
+    s.add_argument("-n", type=_positive, default=report["budget"].default)
     s.add_argument("--seed", type=_seed, default=0)
     s.add_argument("--out", type=Path, default=Path("runs/sweep"))
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
@@ -443,9 +451,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("compare", help="the report's comparison: algorithms x seeds, counts")
-    c.add_argument("--algos", type=_names, help=f"comma-separated among {algos}")
-    c.add_argument("--budget", type=_positive, help="evaluations per run (default 1200)")
-    c.add_argument("--seeds", type=_positive, help="independent repetitions (default 1)")
+    default_algos = ",".join(report["algos"].default)
+    c.add_argument(
+        "--algos", type=_names, help=f"comma-separated among {algos} (default {default_algos})"
+    )
+    budget, seeds = report["budget"].default, report["seeds"].default
+    c.add_argument("--budget", type=_positive, help=f"evaluations per run (default {budget})")
+    c.add_argument("--seeds", type=_positive, help=f"independent repetitions (default {seeds})")
     _walk_options(c, defaults=False)  # unset: the --config file's value, else the default
     c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
     c.add_argument("--out", type=Path, default=Path("runs/compare"))
@@ -459,7 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("search", help="run one search algorithm against the walk")
     q.add_argument("--algo", required=True, help=algos)
-    q.add_argument("--budget", type=_positive, default=1200)
+    q.add_argument("--budget", type=_positive, default=report["budget"].default)
     q.add_argument("--seed", type=_seed, default=0)
     q.add_argument("--out", type=Path, required=True, help="run directory (never overwritten)")
     q.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")

@@ -28,7 +28,7 @@ import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, line_label
+from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, line_label, short_label
 
 CONFIG_FILE = "config.json"
 
@@ -277,11 +277,11 @@ class _Progress:
         )
         done = self.index * self.budget + p["done"]
         total = len(self.runs) * self.budget
-        c = p["counts"]
+        counts = "  ".join(f"{short_label(x)} {n:4d}" for x, n in p["counts"].items())
         print(
             f"\r[{algo:8s} seed {self.seed}] {p['done']:5d}/{p['budget']}  "
-            f"best {p['best_reward']:+.3f}  fell {c[-0.1]:4d}  >=0.07 {c[0.07]:4d}  "
-            f">=0.1 {c[0.1]:4d}  | all {done}/{total}, ~{left / 60:.1f} min left   ",
+            f"best {p['best_reward']:+.3f}  {counts}  "
+            f"| all {done}/{total}, ~{left / 60:.1f} min left   ",
             end="",
             file=sys.stderr,
             flush=True,

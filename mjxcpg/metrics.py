@@ -10,10 +10,23 @@ import numpy as np
 
 from mjxcpg.reward import STANDARD_LINES
 
-__all__ = ["LINE_LABELS", "STANDARD_LINES", "counts_at_lines", "final_counts", "line_label"]
+__all__ = [
+    "LINE_LABELS",
+    "STANDARD_LINES",
+    "counts_at_lines",
+    "final_counts",
+    "line_label",
+    "short_label",
+]
 
 # How tables and figures name each standard line.
 LINE_LABELS = {-0.1: "fell (reward < -0.1)", 0.07: "reward >= 0.07", 0.1: "reward >= 0.1"}
+
+
+def short_label(line: float) -> str:
+    """A progress line's name for a count: "<-0.1" for falls, ">=0.07" for a line reached."""
+    line = float(line)
+    return f"<{line:g}" if line < 0 else f">={line:g}"
 
 
 def line_label(line: float) -> str:

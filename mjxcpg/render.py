@@ -102,12 +102,15 @@ def render_walk(
     model: mujoco.MjModel,
     qpos: np.ndarray,
     path: str | Path,
-    control_dt: float = 0.01,
+    control_dt: float,
     fps: float = 25.0,
     width: int = 320,
     height: int = 240,
 ) -> Path:
-    """Render a walk's qpos trajectory to a GIF (or a PNG frame strip if path ends .png)."""
+    """Render a walk's qpos trajectory to a GIF (or a PNG frame strip if path ends .png).
+
+    `control_dt` is the period of the qpos rows (`Trace.control_dt`): the walk's, never assumed.
+    """
     path = Path(path)
     every = max(1, round(1.0 / (fps * control_dt)))
     images = frames(model, qpos[::every], width, height)
