@@ -1,13 +1,15 @@
-"""Time BO's batch step at n = 1200, d = 10, q = 50: warm-started GP refit and GP-BUCB proposal.
+"""Time BO's batch step at n = 1200, d = 10, q = 50, lever by lever: refit, conditioning, proposal.
 
     JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache python benchmarks/bench_bo.py [--repeats 5]
 
-Setup (untimed): a BO state holding 1150 evaluations of a synthetic reward with the real one's
-shape (a smooth walking bump, a fall plateau at -0.5 over most of the cube), cold-fitted; the
-first proposal compiles the n in (1024, 1280] bucket. Each repeat then times, from that state:
-`tell` of 50 new evaluations (append + warm-started L-BFGS refit at n = 1200) and `ask` (GP-BUCB
-batch of 50 at n = 1200). Prints medians, the load average (the 2 cores are shared), and peak
-memory. For scale: Optuna GPSampler ~38-41 s and BoTorch ~39 s for the same job here.
+Setup (untimed): 1150 evaluations of a synthetic reward with the real one's shape (a smooth
+walking bump, a fall plateau at -0.5 over most of the cube), cold-fitted, plus the next 50; the
+states below differ only in what the next `ask` must do. Each row times that `ask` (refit if
+due, conditioning, GP-BUCB batch of 50 at n = 1200, bucket 1280), interleaved row by row so the
+shared cores' load hits all rows alike; medians over the repeats, with the mean acquisition
+score of the batch (higher is better; comparable between rows of the same posterior).
+The default BO at n = 1200 is the rank-q row: in a 1200 run it refits at n = 300, 400, 500,
+650, 850 and 1100 only (`refit_growth` 0.25), so the amortised row weighs 6 refit asks of 18.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import time
 import jax
 import numpy as np
 
-from mjxcpg.algorithms import gp, make
+from mjxcpg.algorithms import make
 
 
 def synthetic_reward(U: np.ndarray) -> np.ndarray:
@@ -48,56 +50,56 @@ def main() -> None:
 
     d, n, q = 10, args.n, args.q
     rng = np.random.default_rng(0)
-    bo = make("bo", d, q=q)
     key = jax.random.key(0)
+    X0, X1 = rng.random((n - q, d)), rng.random((q, d))
 
     t = time.perf_counter()
-    state = bo.init(key)
-    X0 = rng.random((n - q, d))
-    state = bo.tell(key, state, X0, synthetic_reward(X0))  # cold fit at n - q
-    U, _ = bo.ask(key, state)  # compiles condition/propose for the bucket
-    print(f"setup (cold fit at n={n - q}, compiles): {time.perf_counter() - t:.1f} s")
-    print(f"bucket: n={n} is padded to {gp.bucket_size(n, bo.bucket)}")
-
-    fits, proposes, spreads, to_data, nlls = [], [], [], [], []
-    for r in range(args.repeats + 1):
-        k = jax.random.fold_in(key, r)
-        X1 = rng.random((q, d))
-        t0 = time.perf_counter()
-        s1 = bo.tell(k, state, X1, synthetic_reward(X1))  # warm refit at n
-        t1 = time.perf_counter()
-        U, s1 = bo.ask(k, s1)  # GP-BUCB batch at n
-        t2 = time.perf_counter()
-        assert U.shape == (q, d) and np.all(np.isfinite(U))
-        if r == 0:
-            continue  # warm-up: the first refit at this bucket may still compile
-        fits.append(t1 - t0)
-        proposes.append(t2 - t1)
-        spreads.append(min_pairwise_distance(U))
-        to_data.append(float(np.sqrt(((U[:, None] - s1.X[None]) ** 2).sum(-1)).min()))
-        nlls.append(float(s1.nll))
-
-    # How close is a 10-iteration warm refit to a long one?
+    base = make("bo", d, q=q, fit_iters_cold=50)
+    s0 = base.tell(key, base.init(key), X0, synthetic_reward(X0))
     with jax.enable_x64(True):
-        Xp, ys, mask, _, _ = bo._padded(s1)
-        _, nll_long = gp.fit(s1.hypers, Xp, ys, mask, 200)
+        s0 = base.refit(s0)  # cold fit at n - q
+        _, s0 = base.posterior(s0)  # K^-1 at n - q, the rank-q update's start
+    s1 = base.tell(key, s0, X1, synthetic_reward(X1))
+    print(f"setup (cold fit at n={n - q}): {time.perf_counter() - t:.1f} s")
 
-    fit_med, prop_med = statistics.median(fits), statistics.median(proposes)
-    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    refit_due = s1.replace(n_fit=(n - q) // 2)  # the data doubled since the last fit
+    no_cache = s1.replace(K_inv=None)
+    # (label, algorithm options, state the ask starts from)
+    rows = [
+        ("old batch: refit 10 L-BFGS it + factorise + propose 4096", {}, refit_due),
+        ("refit 5 L-BFGS it + factorise + propose 4096", {"fit_iters_warm": 5}, refit_due),
+        ("no refit: factorise + propose 4096", {}, no_cache),
+        ("no refit: rank-q update + propose 4096 (default)", {}, s1),
+        ("no refit: rank-q update + propose 1024", {"n_candidates": 1024}, s1),
+        ("no refit: rank-q update + propose 8 starts x 5 steps", {"n_steps": 5}, s1),
+    ]
+    algos = [make("bo", d, q=q, fit_iters_cold=50, **opts) for _, opts, _ in rows]
+    times = [[] for _ in rows]
+    scores = [[] for _ in rows]
+    spread = []
+    for r in range(args.repeats + 1):  # repeat 0 compiles
+        k = jax.random.fold_in(key, r)
+        for i, (algo, (_, _, state)) in enumerate(zip(algos, rows, strict=True)):
+            t0 = time.perf_counter()
+            U, s = algo.ask(k, state)
+            dt = time.perf_counter() - t0
+            assert U.shape == (q, d) and np.all(np.isfinite(U))
+            if r:
+                times[i].append(dt)
+                scores[i].append(float(np.mean(s.last["pred_mean"] + s.last["pred_std"])))
+                if i == 3:
+                    spread.append(min_pairwise_distance(U))
+
     print(f"n={n} d={d} q={q} repeats={args.repeats} load average={os.getloadavg()}")
-    print(f"  refit (warm, {bo.fit_iters_warm} L-BFGS iters): median {fit_med:.2f} s  {fits}")
-    print(
-        f"  propose (GP-BUCB, {bo.n_starts} starts x {bo.n_steps} steps): median {prop_med:.2f} s"
-    )
-    print(f"  propose all: {[round(p, 2) for p in proposes]}")
-    print(f"  total per batch: median {statistics.median(np.add(fits, proposes)):.2f} s")
-    print(
-        f"  NLL after warm refit {nlls[-1]:.2f}; after 200 more L-BFGS iters {float(nll_long):.2f}"
-    )
-    kappa = float(s1.last["kappa"])
-    print(f"  kappa={kappa:g} batches: min distance within a batch {min(spreads):.3f}", end="")
-    print(f", from the batch to the data {min(to_data):.3f}")
-    print(f"  peak memory (ru_maxrss): {peak_mib:.0f} MiB")
+    print(f"{'lever':<58} {'median s':>9} {'batch mu+sd':>12}")
+    med = [statistics.median(t) for t in times]
+    for (label, _, _), m, sc in zip(rows, med, scores, strict=True):
+        print(f"{label:<58} {m:9.2f} {statistics.median(sc):12.4f}")
+    amortised = (6 * med[0] + 12 * med[3]) / 18
+    print(f"{'amortised over a 1200 run (6 refit asks of 18), at n=1200':<58} {amortised:9.2f}")
+    print(f"kappa=1 batch: min distance within a batch {min(spread):.3f}")
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory (ru_maxrss): {peak_mib:.0f} MiB")
 
 
 if __name__ == "__main__":

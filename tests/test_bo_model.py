@@ -1,0 +1,107 @@
+"""BO's model upkeep: when it refits, the rank-q update between refits, and what skipping costs."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from mjxcpg.algorithms import gp, make, maximise
+from mjxcpg.algorithms.acquisition import score
+
+D = 10
+
+
+def smooth(X: np.ndarray) -> np.ndarray:
+    """A smooth reward with a fall-like plateau, as BO sees on the real task."""
+    return np.where(X[:, 6] + X[:, 7] > 1.4, -0.5, np.sin(3 * X[:, 0]) + X[:, 1] ** 2)
+
+
+def _data(n, seed=0):
+    X = np.random.default_rng(seed).random((n, D))
+    return X, smooth(X)
+
+
+def test_refits_at_25_percent_growth_six_times_in_a_1200_run():
+    bo = make("bo", D)
+    state = bo.init(jax.random.key(0))
+    refits = []
+    for n in range(300, 1200, 50):  # the n of every BO ask in a 1200-evaluation run
+        state = state.replace(y=np.zeros(n))
+        if bo.needs_refit(state):
+            refits.append(n)
+            state = state.replace(hypers=gp.Hypers.default(D), n_fit=n)
+    assert refits == [300, 400, 500, 650, 850, 1100]
+    every = make("bo", D, refit_growth=0.0)
+    assert every.needs_refit(state.replace(y=np.zeros(1150), n_fit=1100))
+
+
+@pytest.mark.parametrize(("n_old", "n_new"), [(180, 230), (240, 270)])
+def test_rank_q_update_equals_a_fresh_factorisation(n_old, n_new):
+    """Within a bucket and across one (256 -> 512), and a batch shorter than q = 50: the updated
+    K^-1 matches the refactorised one to 1e-6 of its largest entry, predictions to 1e-8."""
+    X, y = _data(n_new)
+    with jax.enable_x64(True):
+        Xp, yp, mask = gp.pad(X, y, gp.bucket_size(n_new, 256))
+        ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+        h, _ = gp.fit(gp.Hypers.default(D), Xp, ys, mask, 20)
+        Xo, yo, mask_o = gp.pad(X[:n_old], np.asarray(ys)[:n_old], gp.bucket_size(n_old, 256))
+        old = gp.condition(h, Xo, jnp.asarray(yo), mask_o)
+        pad = len(mask) - len(mask_o)
+        K_inv = jnp.pad(old.K_inv, ((0, pad), (0, pad)))
+        ext = gp.extend(h, K_inv, Xp, ys, mask, n_old, q=50)
+        fresh = gp.condition(h, Xp, ys, mask)
+        scale = float(jnp.max(jnp.abs(fresh.K_inv)))
+        np.testing.assert_allclose(ext.K_inv, fresh.K_inv, rtol=0, atol=1e-6 * scale)
+        Xs = jax.random.uniform(jax.random.key(1), (64, D), dtype=jnp.float64)
+        for a, b in zip(gp.predict(ext, Xs), gp.predict(fresh, Xs), strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)
+
+
+def test_rank_q_update_gives_the_proposals_of_a_fresh_factorisation():
+    """The same GP-BUCB batch to 1e-6 in the cube from the updated and the fresh posterior."""
+    X, y = _data(230)
+    with jax.enable_x64(True):
+        Xp, yp, mask = gp.pad(X, y, 256)
+        ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+        h, _ = gp.fit(gp.Hypers.default(D), Xp, ys, mask, 20)
+        old = gp.condition(h, Xp, ys, mask * (np.arange(256) < 180))
+        ext = gp.extend(h, old.K_inv, Xp, ys, mask, 180, q=50)
+        fresh = gp.condition(h, Xp, ys, mask)
+        S = jax.random.uniform(jax.random.key(2), (512, D), dtype=jnp.float64)
+        kw = dict(acquisition="ucb", batch_size=8, n_starts=4, n_steps=10, pool_size=64)
+        U_ext, _ = maximise.propose(ext, S, 10.0, 0.0, 0.05, **kw)
+        U_fresh, _ = maximise.propose(fresh, S, 10.0, 0.0, 0.05, **kw)
+    np.testing.assert_allclose(U_ext, U_fresh, rtol=0, atol=1e-6)
+
+
+SHORTCUT_REGRET = 0.05  # measured 0.8 % at kappa = 1 and < 0.01 % at kappa = 10
+
+
+@pytest.mark.parametrize("kappa", [1.0, 10.0])
+def test_skipping_a_refit_costs_under_five_percent_of_the_acquisition(kappa):
+    """Stated bound on the refit shortcut. After a fit at n = 200 and one batch of 40 more
+    evaluations, the shortcut (old hyperparameters, rank-q update) and a full refit propose
+    different batches; scored by the *refitted* model's acquisition, the shortcut's first point
+    (the batch's argmax, no pending points) is within 5 % of the refit's first point."""
+    schedule = [[11.0 - kappa, 40], [kappa, 40]]  # the batch at n = 240 is the second phase
+    opts = dict(n_init=200, q=40, kappa_schedule=schedule, n_candidates=1024, n_best=16,
+                pool_size=128)  # fmt: skip
+    shortcut, full = make("bo", D, **opts), make("bo", D, refit_growth=0.0, **opts)
+    X0, y0 = _data(200)
+    X1, y1 = _data(40, seed=1)
+    state = shortcut.tell(jax.random.key(0), shortcut.init(jax.random.key(0)), X0, y0)
+    U, state = shortcut.ask(jax.random.key(1), state)  # the cold fit at n = 200
+    state = shortcut.tell(jax.random.key(2), state, X1, y1)
+    assert not shortcut.needs_refit(state) and full.needs_refit(state)
+    key = jax.random.key(3)
+    U_short, s_short = shortcut.ask(key, state)
+    U_full, s_full = full.ask(key, state)
+    assert not s_short.last["refit"] and s_full.last["refit"]
+    assert float(s_full.last["kappa"]) == kappa
+    with jax.enable_x64(True):
+        post, _ = full.posterior(s_full)
+        mu, var = gp.predict(post, jnp.asarray(np.stack([U_short[0], U_full[0]])))
+        a_short, a_full = np.asarray(score(mu, jnp.sqrt(var), kappa, 0.0, "ucb"))
+    assert a_short >= a_full - SHORTCUT_REGRET * abs(a_full), (a_short, a_full)
