@@ -180,6 +180,14 @@ def cmd_evaluate(args) -> int:
     for flag in ("render", "plot", "export"):
         if getattr(args, flag) is not None:
             out_file(getattr(args, flag), f"--{flag} file")
+    if args.render is not None and args.render.suffix.lower() not in (".gif", ".png"):
+        raise UsageError(f"--render {args.render}: write a .gif, or a .png frame strip")
+    if args.plot is not None:
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        if args.plot.suffix.lower().lstrip(".") not in kinds:
+            raise UsageError(f"--plot {args.plot}: the suffix must be one of .{', .'.join(kinds)}")
     check_model(args.model)
     ev = _evaluator(args, space)
     trace = ev.trace(x)
@@ -528,6 +536,10 @@ def main(argv: list[str] | None = None) -> int:
     caller (pytest's capture, a kernel) owns it.
     """
     _startup(quiet=argv is None)
+    if argv is None:  # the console script: a library warning is one line too
+        import warnings
+
+        warnings.formatwarning = lambda message, *_, **__: f"{PROG}: warning: {message}\n"
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)

@@ -9,18 +9,19 @@ import numpy as np
 
 from mjxcpg import constants as C
 from mjxcpg.cpg import CPG_JOINTS
+from mjxcpg.reward import feet_midpoint
 from mjxcpg.robot import joint_qpos_adr
 
 
 def feet_path(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     """(x, y) of the midpoint of the soles for each qpos row: (T, 2)."""
     data = mujoco.MjData(model)
-    sites = [model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id]
+    sites = np.array([model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id])
     out = np.zeros((len(qpos), 2))
     for t, q in enumerate(qpos):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        out[t] = data.site_xpos[sites, :2].mean(axis=0)
+        out[t] = feet_midpoint(data.site_xpos, sites)  # the reward's own definition
     return out
 
 

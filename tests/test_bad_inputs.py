@@ -78,6 +78,8 @@ CASES = [
     ([E, *P, "--export", "{root}/afile/x.json"], "afile"),
     ([E, *P, "--render", "{root}/notes"], "is a directory"),
     ([E, *P, "--plot", "{root}/nodir/p.png"], "nodir"),
+    ([E, *P, "--plot", "{root}/p.xyz"], "p.xyz"),
+    ([E, *P, "--render", "{root}/walk.mp4"], "walk.mp4"),
     ([E, "--best", "{root}/nowhere"], "nowhere"),
     ([E, "--best", "{root}/notes"], "meta.json missing"),
     ([E, "--best", "{root}/afile"], "afile"),
