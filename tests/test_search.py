@@ -260,3 +260,31 @@ def test_resume_refuses_a_directory_that_is_not_a_run(tmp_path):
     with pytest.raises(RunError, match="not a run"):
         run_search(make("random", D), walker, 10, 0, tmp_path, resume=True)
     assert (tmp_path / "notes.txt").read_text() == "precious"
+
+
+def test_another_process_holding_the_run_is_named_and_a_killed_one_leaves_no_lock(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    run_search(make("random", D, batch_size=10), walker, 10, 0, tmp_path)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from mjxcpg.lock import DirLock; DirLock(sys.argv[1]).acquire();"
+            " print('held', flush=True); time.sleep(60)",
+            str(tmp_path),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(RunLocked, match=f"pid {holder.pid} on host"):
+            run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, resume=True)
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    resumed = run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, resume=True)
+    assert resumed.n == 20
