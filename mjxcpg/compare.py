@@ -179,6 +179,12 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False) -> dict:
             raise RunError(
                 f"cannot resume {out}, it was run with other settings: " + "; ".join(diff)
             )
+        from mjxcpg.history import History
+
+        for algo in cfg.algos:  # a damaged or edited run is refused before any walk
+            for seed in range(cfg.seeds):
+                if (run_dir(out, algo, seed) / "meta.json").exists():
+                    History.load(run_dir(out, algo, seed))
     else:
         new_dir(out, "comparison directory")
     check_model(cfg.model)

@@ -217,7 +217,12 @@ class History:
             raise HistoryError(f"{path}/{META_FILE} is not readable JSON: {e}") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             got = meta.get("format") if isinstance(meta, dict) else meta
-            raise HistoryError(f"{path}: unknown run format {got!r}, expected {FORMAT}")
+            why = (
+                " (written by an older mjxcpg, without checksums or context: run it again)"
+                if got == "mjxcpg-history/1"
+                else ""
+            )
+            raise HistoryError(f"{path}: unknown run format {got!r}, expected {FORMAT}{why}")
         if not isinstance(meta.get("dim"), int) or meta["dim"] < 1:
             raise HistoryError(f"{path}/{META_FILE}: dim {meta.get('dim')!r} is not a positive int")
         numbers = sorted(

@@ -116,6 +116,10 @@ CASES = [
     ([C, "--config", "{root}/small.toml", "--out", "{root}/notes", "--resume"], "no comparison"),
     ([C, "--config", "{root}/small.toml", "--out", "{root}/cmp_corrupt", "--resume"], "damaged"),
     (
+        [C, "--config", "{root}/small.toml", "--out", "{root}/cmp_edited", "--resume"],
+        "checksum mismatch",
+    ),
+    (
         [C, "--config", "{root}/small.toml", "--out", "{root}/cmp", "--resume", "--budget", "20"],
         "budget: saved 10, given 20",
     ),
