@@ -3,9 +3,13 @@
 import numpy as np
 import pytest
 
+from mjxcpg import constants as C
 from mjxcpg import gait
 from mjxcpg.evaluator import Evaluator
 
+# The sets below were found on the first NAO model (kept as nao_v1.xml); what is tested is the
+# classifier on their trajectories, so they walk on that model, whatever the current one does.
+MODEL_V1 = C.ASSET_DIR / "nao_v1.xml"
 # Found by `mjxcpg sweep -n 1200 --seed 0 --backend native`: it steps (README frame strip).
 WALKER = [0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211, -0.2239, 0.5038]
 # Reward ≈ 0.2 with both feet on the floor the whole time, sliding forward.
@@ -15,7 +19,7 @@ STILL = [0.01] * 6 + [-0.25, 0.45, -0.2, 1.0]
 
 @pytest.fixture(scope="module")
 def native(space):
-    return Evaluator(space=space, backend="native")
+    return Evaluator(space=space, backend="native", model_path=MODEL_V1)
 
 
 def _stats(ev, x):
