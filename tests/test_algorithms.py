@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import json
+
 import gpjax as gpx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, reflect
+from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, maximise, reflect
 from mjxcpg.algorithms import bo as bo_module
-from mjxcpg.algorithms import maximise
 from mjxcpg.search import run_search
 
 D = 10
@@ -25,6 +26,7 @@ TINY = {
     "bo": TINY_BO,
     "bo-level": TINY_BO | {"line": -0.02},  # near the maximum, above the initial best
 }
+FIRST_BATCH = {"random": 10, "sobol": 16, "ga": 30, "cmaes": 30, "bo": 20, "bo-level": 20}
 BUDGET = {"random": 200, "sobol": 256, "ga": 150, "cmaes": 150, "bo": 50, "bo-level": 50}
 
 
@@ -38,6 +40,54 @@ def test_registry_has_the_reports_algorithms():
     for name, cls in ALGORITHMS.items():
         assert cls.name == name
         assert make(name, 3).dim == 3
+
+
+def ask_tell(algo, seed: int, n_batches: int, replay=()):
+    """Ask and tell `n_batches` as the search loop does; the first len(replay) batches are told
+    their recorded rewards instead of evaluated (a resume), asserting the re-asked points equal
+    the recorded ones bit for bit. Returns the [(U, reward)] of every batch."""
+    key_init, key_loop = jax.random.split(jax.random.key(seed))
+    state = algo.init(key_init)
+    out = []
+    for i in range(n_batches):
+        key_ask, key_tell = jax.random.split(jax.random.fold_in(key_loop, i))
+        U, state = algo.ask(key_ask, state)
+        assert isinstance(algo.diagnostics(state), dict)
+        if i < len(replay):
+            np.testing.assert_array_equal(U, replay[i][0])
+            reward = replay[i][1]
+        else:
+            reward = sphere(np.asarray(U))["reward"]
+        state = algo.tell(key_tell, state, U, reward)
+        out.append((np.asarray(U), reward))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_every_algorithm_keeps_the_ask_tell_contract(name):
+    """Batches of the promised size in the cube; the options rebuild the algorithm (through
+    JSON, as a run records them); same seed, same batches; a replayed resume is bit-identical."""
+    algo = make(name, D, **TINY[name])
+    run = ask_tell(algo, seed=3, n_batches=4)
+    sizes = [len(U) for U, _ in run]
+    assert sizes[0] == FIRST_BATCH[name]
+    assert algo.min_budget == (1 if name in ("random", "sobol") else FIRST_BATCH[name])
+    if name.startswith("bo"):
+        assert all(1 <= m <= algo.config.q for m in sizes[1:])
+    else:
+        assert sizes == [sizes[0]] * 4
+    for U, _ in run:
+        assert U.dtype == np.float64 and U.shape[1] == D
+        assert np.all(U >= 0.0) and np.all(U <= 1.0)
+    rebuilt = make(name, D, **json.loads(json.dumps(algo.options)))
+    again = ask_tell(rebuilt, seed=3, n_batches=4)
+    resumed = ask_tell(make(name, D, **algo.options), seed=3, n_batches=4, replay=run[:2])
+    for (U, r), (U2, _), (U3, r3) in zip(run, again, resumed, strict=True):
+        np.testing.assert_array_equal(U, U2)
+        np.testing.assert_array_equal(U, U3)
+        np.testing.assert_array_equal(r, r3)
+    other = ask_tell(make(name, D, **TINY[name]), seed=4, n_batches=1)
+    assert not np.array_equal(other[0][0], run[0][0])
 
 
 def test_unknown_algorithm_name_lists_the_valid_ones():
@@ -207,10 +257,10 @@ def test_bo_does_not_recompile_between_batches_of_the_same_bucket():
         U, state = bo.ask(jax.random.key(i), state)
         return bo.tell(jax.random.key(i), state, U, sphere(U)["reward"])
 
-    for i in range(3):  # initial design, then two BO batches (compiles happen here)
+    for i in range(4):  # design, refits at n = 20 and 25, a rank-q update at 30: compiles here
         state = batch(i, state)
     sizes = [f._cache_size() for f in jitted]
-    for i in range(3, 6):  # n = 35 .. 50: the same bucket
+    for i in range(4, 7):  # n = 35 .. 45: the same bucket
         state = batch(i, state)
     assert [f._cache_size() for f in jitted] == sizes
 
