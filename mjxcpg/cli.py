@@ -545,6 +545,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except SystemExit as exc:  # --help, --version: argparse's own exit
         return exc.code if isinstance(exc.code, int) else EXIT_OK
+    except KeyboardInterrupt:  # search and compare say how to resume; elsewhere nothing to keep
+        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
     except _handled() as err:
         print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr, flush=True)
         return EXIT_ERROR

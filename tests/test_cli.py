@@ -161,3 +161,28 @@ def test_evaluate_export_writes_and_says_when_the_walk_fell(tmp_path, capsys):
         assert doc["fell"].startswith("the simulated walk fell after") and "note: " in err
     else:
         assert doc["fell"] is None
+
+
+def test_show_names_a_damaged_run_and_skips_it_only_when_asked(tmp_path, capsys):
+    import numpy as np
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        'algos = ["random"]\nbudget = 10\nseeds = 2\nhorizon = 5\nbackend = "native"\n'
+        "[options.random]\nbatch_size = 5\n"
+    )
+    out = tmp_path / "cmp"
+    assert main(["compare", "--config", str(cfg), "--out", str(out)]) == 0
+    f = out / "random" / "seed_1" / "batches" / "batch_000001.npz"
+    with np.load(f) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["field.reward"][:] = np.nan
+    np.savez(f, **arrays)
+    capsys.readouterr()
+    assert main(["show", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "random/seed_1" in err and "--skip-damaged" in err
+    assert main(["show", str(out), "--skip-damaged"]) == 0
+    cap = capsys.readouterr()
+    assert "left out damaged run" in cap.err and "random/seed_1" in cap.err
+    assert cap.out.splitlines()[2].split()[:2] == ["random", "10"]
