@@ -87,6 +87,10 @@ def quiet_loader() -> None:
     except OSError:  # no usable descriptor 2 (embedded interpreters): leave stderr alone
         return
 
+    def put(data: bytes) -> None:
+        while data:  # a terminal or pipe may take less than all of it
+            data = data[os.write(real, data) :]
+
     def copy() -> None:
         with os.fdopen(read, "rb", buffering=0) as pipe:
             pending = b""
@@ -94,10 +98,9 @@ def quiet_loader() -> None:
                 pending += chunk
                 *lines, pending = pending.split(b"\n")
                 out = b"".join(ln + b"\n" for ln in lines if not any(n in ln for n in _NOISE))
-                if out:
-                    os.write(real, out)
-            if pending and not any(n in pending for n in _NOISE):
-                os.write(real, pending)
+                put(out)
+            if not any(n in pending for n in _NOISE):
+                put(pending)
 
     _filter = threading.Thread(target=copy, name="mjxcpg-stderr-filter", daemon=True)
     _filter.start()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from pathlib import Path
 
@@ -13,16 +14,20 @@ SEED_MAX = 2**32 - 1  # jax.random.key takes an unsigned 32-bit seed
 
 def positive_int(name: str, value) -> int:
     """`value` as an int >= 1, or UsageError naming `name`."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise UsageError(f"{name} must be a positive integer, got {value!r}")
-    return value
+    return int(value)
 
 
 def seed(value, name: str = "seed") -> int:
     """A seed that fits jax.random.key: an int in [0, 2**32 - 1]."""
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Integral)
+        or not 0 <= value <= SEED_MAX
+    ):
         raise UsageError(f"{name} must be an integer in [0, {SEED_MAX}], got {value!r}")
-    return value
+    return int(value)
 
 
 def finite(name: str, value) -> float:

@@ -43,6 +43,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from mjxcpg import checks
 from mjxcpg import context as ctx
 from mjxcpg.algorithms.base import Algorithm
 from mjxcpg.errors import ResumeMismatch, RunError, UsageError
@@ -170,7 +171,7 @@ def run_search(
             f"budget {budget} is smaller than the first batch {algorithm.name!r} needs: "
             f"minimum budget {algorithm.min_budget}"
         )
-    seed = int(seed)
+    seed = checks.seed(seed)
     out_dir = check_out_dir(out_dir, resume)
     if context is None and hasattr(objective, "evaluator"):
         context = ctx.walk_context(objective.evaluator)

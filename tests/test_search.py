@@ -288,3 +288,10 @@ def test_another_process_holding_the_run_is_named_and_a_killed_one_leaves_no_loc
         holder.wait()
     resumed = run_search(make("random", D, batch_size=10), walker, 20, 0, tmp_path, resume=True)
     assert resumed.n == 20
+
+
+@pytest.mark.parametrize("seed", [-1, 2**32, 1.5, True])
+def test_a_seed_that_does_not_fit_is_refused_before_anything_is_written(tmp_path, seed):
+    with pytest.raises(ValueError, match="seed must be an integer in"):
+        run_search(make("random", D), walker, 10, seed, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
