@@ -110,7 +110,10 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{command}: {message}" if command else message)
 
 
-def _walk_options(p: argparse.ArgumentParser, defaults: bool = True, backend: bool = True) -> None:
+def _walk_options(
+    p: argparse.ArgumentParser, defaults: bool = True, backend: bool = True, run: bool = False
+) -> None:
+    """--backend, --horizon, --model; `run`: the horizon defaults to a given run's."""
     from mjxcpg.objective import backend_names, default_walk
 
     walk = default_walk()
@@ -124,9 +127,10 @@ def _walk_options(p: argparse.ArgumentParser, defaults: bool = True, backend: bo
     p.add_argument(
         "--horizon",
         type=_positive,
-        default=walk.horizon if defaults else None,
+        default=walk.horizon if defaults and not run else None,
         help=f"control steps of {walk.control_dt * 1000:g} ms "
-        f"(default {walk.horizon} = {walk.horizon * walk.control_dt:g} s)",
+        + ("(default: the run's, else " if run else "(default ")
+        + f"{walk.horizon} = {walk.horizon * walk.control_dt:g} s)",
     )
     p.add_argument("--model", type=Path, default=None, help="an MJCF file instead of NAO's")
 
@@ -149,12 +153,24 @@ def cmd_render_model(args) -> int:
     return EXIT_OK
 
 
-def _best_of_run(run: Path):
+def _run_walk(args, h) -> None:
+    """Walk a run's sets as it walked them: its model (checked), its horizon unless given."""
+    from mjxcpg.context import check_same_model
+    from mjxcpg.objective import default_walk
+
+    check_same_model(h, args.model)
+    if args.horizon is None:
+        args.horizon = (h.meta.get("walk") or {}).get("horizon") or default_walk().horizon
+
+
+def _best_of_run(args):
     """The physical parameters of the best evaluation recorded in a search run directory."""
     from mjxcpg.errors import UsageError
     from mjxcpg.history import History
 
+    run = args.best
     h = History.load(run)
+    _run_walk(args, h)
     if h.n == 0 or "params" not in h.field_names:
         raise UsageError(f"{run} holds no evaluated parameter sets")
     i = int(h["reward_told"].argmax())  # the told reward: a NaN is never the best
@@ -166,13 +182,14 @@ def cmd_evaluate(args) -> int:
     from mjxcpg import gait
     from mjxcpg.checks import out_file
     from mjxcpg.errors import UsageError
-    from mjxcpg.objective import check_model
+    from mjxcpg.objective import check_model, default_walk
     from mjxcpg.space import SearchSpace
 
     space = SearchSpace.default()
     if args.best is not None:
-        x = _best_of_run(args.best)
+        x = _best_of_run(args)
     else:
+        args.horizon = args.horizon or default_walk().horizon
         try:
             x = space.validate(space.parse(args.params)[None])[0]
         except ValueError as err:
@@ -363,6 +380,7 @@ def cmd_robustness(args) -> int:
     h = History.load(args.run)
     path = out_file(Path(args.run) / "robustness.json", "robustness report")
     check_model(args.model)
+    _run_walk(args, h)
     if h.n == 0 or "params" not in h.field_names:
         _say(f"{args.run} holds no evaluated parameter sets")
         return EXIT_NOTHING
@@ -443,7 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     which = e.add_mutually_exclusive_group(required=True)
     which.add_argument("--params", help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units")
     which.add_argument("--best", type=Path, help="the best set of a search run directory")
-    _walk_options(e)
+    _walk_options(e, run=True)
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")
     e.add_argument("--plot", type=Path, help="PNG of joint targets, measured angles, feet path")
@@ -492,7 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--line", type=_finite, default=0.1, help="re-check the sets at or above this")
     r.add_argument("--trials", type=_positive, default=16)
     r.add_argument("--seed", type=_seed, default=0)
-    _walk_options(r, backend=False)  # perturbed models run on the native backend
+    _walk_options(r, backend=False, run=True)  # perturbed models run on the native backend
     r.set_defaults(func=cmd_robustness)
 
     b = sub.add_parser("bench", help="rollouts per second, MJX and native")

@@ -53,3 +53,19 @@ def differences(saved: dict[str, Any], given: dict[str, Any]) -> list[str]:
         else:
             out.append(f"{key}: saved {a!r}, given {b!r}")
     return out
+
+
+def check_same_model(history, model_path) -> None:
+    """Refuse to re-walk a run's sets on another model than the one it recorded (RunError)."""
+    from mjxcpg.errors import RunError
+    from mjxcpg.robot import model_identity
+
+    saved = history.meta.get("model")
+    if not isinstance(saved, dict) or "sha256" not in saved:
+        return
+    given = model_identity(model_path)
+    if given["sha256"] != saved["sha256"]:
+        raise RunError(
+            f"{history.path} was walked on {saved.get('file')} (sha256 {saved['sha256'][:12]}), "
+            f"not {given['file']} (sha256 {given['sha256'][:12]}); pass --model with its file"
+        )

@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mjxcpg import constants
 from mjxcpg.cli import main
 
 WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
 FAST = ["--backend", "native", "--horizon", "5"]
+V1 = str(constants.ASSET_DIR / "nao_v1.xml")  # the previous NAO model: loads, but is not the run's
 NOT_NAO = '<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>'
 
 
@@ -84,6 +86,7 @@ CASES = [
     ([E, "--best", "{root}/notes"], "meta.json missing"),
     ([E, "--best", "{root}/afile"], "afile"),
     ([E, "--best", "{root}/edited"], "checksum mismatch"),
+    ([E, "--best", "{root}/run", "--model", V1], "was walked on nao.xml"),
     ([E, *P, "--bogus"], "--bogus"),
     # sweep
     ([S, "-n", "0", "--out", "{root}/s"], "-n"),
@@ -185,6 +188,7 @@ CASES = [
     (["robustness", "{root}/run", "--seed", "-1"], "-1"),
     (["robustness", "{root}/run", "--horizon", "0"], "--horizon"),
     (["robustness", "{root}/run", "--model", "{root}/nope.xml"], "nope.xml"),
+    (["robustness", "{root}/run", "--model", V1], "not nao_v1.xml"),
     # render-model
     (["render-model", "{root}/m.png", "--width", "0"], "--width"),
     (["render-model", "{root}/m.png", "--height", "-1"], "--height"),

@@ -85,7 +85,7 @@ def test_evaluate_best_of_a_run(tmp_path, capsys):
     args = ["search", "--algo", "random", "--budget", "10", "--out", str(out)]
     assert main([*args, "--backend", "native", "--horizon", "20", "--option", "batch_size=5"]) == 0
     capsys.readouterr()
-    ev = ["evaluate", "--best", str(out), "--backend", "native", "--horizon", "20", "--json"]
+    ev = ["evaluate", "--best", str(out), "--backend", "native", "--json"]  # the run's horizon
     assert main(ev) == 0
     from mjxcpg.history import History
 
