@@ -153,3 +153,13 @@ def test_a_corrupt_config_json_is_named(tmp_path, evaluator):
     (out / "config.json").write_text("{not json")
     with pytest.raises(RunError, match="config.json is damaged"):
         show(out)
+
+
+def test_a_comparison_another_process_writes_is_refused(tmp_path, evaluator):
+    from mjxcpg.errors import RunLocked
+    from mjxcpg.lock import DirLock
+
+    out = tmp_path / "cmp"
+    run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
+    with DirLock(out), pytest.raises(RunLocked, match="being written by pid"):
+        run_compare(CompareConfig(**CFG), out, resume=True, evaluator=evaluator)
