@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -567,6 +568,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     except _handled() as err:
+        if os.environ.get("MJXCPG_DEBUG"):  # a developer chasing where an error came from
+            raise
         print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr, flush=True)
         return EXIT_ERROR
 
