@@ -373,6 +373,7 @@ def cmd_show(args) -> int:
 
 def cmd_robustness(args) -> int:
     from mjxcpg.checks import existing_dir, out_file
+    from mjxcpg.context import walk_context
     from mjxcpg.history import History
     from mjxcpg.objective import check_model, make_evaluator
     from mjxcpg.robustness import recheck
@@ -393,6 +394,7 @@ def cmd_robustness(args) -> int:
     ev = make_evaluator("native", args.horizon, args.model)
     out = recheck(ev, x, trials=args.trials, seed=args.seed)
     out["line"], out["n_sets"] = args.line, len(x)
+    out["context"] = walk_context(ev)
     path.write_text(json.dumps(out, indent=1))
     print(
         f"{len(x)} sets >= {args.line}, {args.trials} perturbed walks each: "

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg import gait
+from mjxcpg.context import walk_context
 from mjxcpg.metrics import STANDARD_LINES
 
 
@@ -60,6 +61,7 @@ def run_sweep(evaluator, n: int, seed: int, out: str | Path, render_best: bool =
 
     summary = summarise(res.reward, res.fell)
     summary.update(backend=ev.backend, seed=seed, wall_s=wall, diverged=int(res.diverged.sum()))
+    summary["context"] = walk_context(ev)  # walk config, space, model file and hash, version
     qualified = np.flatnonzero(res.reward >= STANDARD_LINES[1])
     walkers = []
     for i in qualified[np.argsort(-res.reward[qualified])]:

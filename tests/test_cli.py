@@ -50,6 +50,7 @@ def test_sweep_writes_summary(tmp_path, capsys):
     )
     summary = json.loads((out / "sweep.json").read_text())
     assert summary["n"] == 8
+    assert summary["context"]["walk"]["horizon"] == 30 and summary["context"]["model"]["file"]
     assert (out / "sweep.npz").exists()
     # never overwrite
     assert main(["sweep", "-n", "8", "--backend", "native", "--out", str(out)]) == 2
