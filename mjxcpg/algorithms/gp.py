@@ -196,30 +196,44 @@ def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.
     return (y - mu) / sd * mask, mu, sd
 
 
-@jax.jit
+@partial(jax.jit, static_argnames="max_linesearch_steps")
 def fit(
-    h0: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask, max_iters
+    h0: Hypers,
+    X: Float[Array, "N d"],
+    y_std: Float[Array, " N"],
+    mask,
+    max_iters,
+    max_linesearch_steps: int = 10,
 ) -> tuple[Hypers, jax.Array]:
     """MAP hyperparameters from `h0` by `gpx.fit_lbfgs`, and the NLL (no prior) they reach.
 
     L-BFGS (optax, zoom line search) rather than `gpx.fit`'s Adam: a cold fit at n = 300
     needed ~200 Adam steps (irrelevant lengthscales creep to the upper bound) and a warm Adam
     restart jitters every parameter by ~lr for its first steps; L-BFGS converges in tens of
-    iterations cold and improves a warm start monotonically. If the fit ends worse than `h0`
-    or non-finite (it should not), `h0` is kept. `max_iters` is traced (it only bounds the
-    while loop), so cold and warm fits share one compilation per bucket.
+    iterations cold and improves a warm start monotonically. The objective is divided by the
+    number of points: the minimiser is the same, but L-BFGS's first step (the raw gradient,
+    its memory being empty at every call) is then of a sensible size at any n, where the
+    summed objective's gradient (~1e2-1e3 at n = 1200) sent it far off and its line search
+    spent up to `max_linesearch_steps` factorisations per iteration coming back. If the fit
+    ends worse than `h0` or non-finite (it should not), `h0` is kept. `max_iters` is traced (it
+    only bounds the while loop), so cold and warm fits share one compilation per bucket.
     """
     model0 = build_model(jax.tree.map(jnp.asarray, h0))
     data = gpx.Dataset(X=X, y=y_std[:, None])
+    n = jnp.maximum(jnp.sum(mask), 1.0)
+
+    def objective(m, d):
+        return neg_log_posterior(m, d, mask) / n
+
     model, _ = gpx.fit_lbfgs(
         model=model0,
-        objective=lambda m, d: neg_log_posterior(m, d, mask),
+        objective=objective,
         train_data=data,
         max_iters=max_iters,
-        max_linesearch_steps=10,
+        max_linesearch_steps=max_linesearch_steps,
         safe=False,  # the input checks insist on a Python int max_iters
     )
-    loss, loss0 = neg_log_posterior(model, data, mask), neg_log_posterior(model0, data, mask)
+    loss, loss0 = objective(model, data), objective(model0, data)
     h, h_start = hypers_of(model), hypers_of(model0)
     ok = jnp.isfinite(loss) & (loss <= loss0) & jnp.all(jnp.isfinite(h.lengthscale))
     h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, h_start)
