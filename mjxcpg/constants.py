@@ -135,6 +135,13 @@ LEFT_SOLE_SITE = "l_sole"
 RIGHT_SOLE_SITE = "r_sole"
 LEFT_SOLE_GEOM = "l_sole"
 RIGHT_SOLE_GEOM = "r_sole"
+
+
+def is_sole_geom(name: str) -> bool:
+    """True for the collision geoms of either sole (`l_sole`, or `l_sole_toe_in`...)."""
+    return name.startswith((LEFT_SOLE_GEOM, RIGHT_SOLE_GEOM))
+
+
 FLOOR_GEOM = "floor"
 STAND_KEYFRAME = "stand"
 TRACKING_CAMERA = "track"

@@ -147,12 +147,24 @@ def push(
 
 @dataclass(frozen=True)
 class ContactStats:
-    """A walk's sole contacts, both soles together."""
+    """A walk's sole-floor contacts, every contact point of both soles together.
+
+    Creep is measured per contact point against that point's own friction cone, as net drift over
+    each control step: a contact point loaded above LOADED_FZ / 4 and below the cone (tangential
+    force under INSIDE_CONE * mu * normal force, Euclidean: the true cone, so sliding on the
+    pyramidal cone's diagonal, which reaches only mu / sqrt(2), counts as creep too) at the start
+    of a control step, and still touching at its end, has crept by how far that material point of
+    the sole moved along the floor in between. Per point, because a sole spinning about its
+    vertical axis has every corner sliding at its own cone while the net force on the sole is
+    small (Coulomb sliding, not creep); per control step, because each new target jolts the
+    servos and the soft contact rings for a few substeps, a back-and-forth of hundredths of a
+    millimetre that is not the sole moving.
+    """
 
     peak_penetration: float  # m, deepest sole-floor penetration at any physics step
-    loaded_time: float  # s of sole contact with Fz > LOADED_FZ (summed over soles)
-    creep_time: float  # s of that with the friction force below INSIDE_CONE * mu * Fz
-    creep_slip: float  # m slid by loaded soles while below the cone
+    loaded_time: float  # s: summed over contact points, the control steps each was loaded
+    creep_time: float  # s of that below the cone
+    creep_slip: float  # m, net drift of those points along the floor (summed over points)
     cone_time: float  # s of loaded contact at or near the cone
 
     @property
@@ -161,64 +173,74 @@ class ContactStats:
         return self.creep_slip / self.creep_time if self.creep_time > 0 else 0.0
 
 
-def contact_stats(m: mujoco.MjModel, targets: np.ndarray, steps: int | None = None) -> ContactStats:
+def _sole_contacts(m: mujoco.MjModel, d: mujoco.MjData):
+    """Indices and sole body of every active sole-floor contact."""
+    floor = m.geom(C.FLOOR_GEOM).id
+    out = []
+    for i in range(d.ncon):
+        c = d.contact[i]
+        g1, g2 = int(c.geom[0]), int(c.geom[1])
+        if floor not in (g1, g2) or c.efc_address < 0:
+            continue
+        sole = g2 if g1 == floor else g1
+        if C.is_sole_geom(m.geom(sole).name):
+            out.append((i, int(m.geom_bodyid[sole])))
+    return out
+
+
+def _loaded_points(m: mujoco.MjModel, d: mujoco.MjData, min_fz: float):
+    """(body, point in the body's frame, below the cone?) of every loaded sole contact."""
+    f6 = np.zeros(6)
+    out = []
+    for i, body in _sole_contacts(m, d):
+        c = d.contact[i]
+        mujoco.mj_contactForce(m, d, i, f6)
+        if f6[0] <= min_fz:
+            continue
+        # the sole's material point at the contact, in the sole's own frame
+        local = d.xmat[body].reshape(3, 3).T @ (c.pos - d.xpos[body])
+        below = np.hypot(f6[1], f6[2]) < INSIDE_CONE * c.friction[0] * f6[0]
+        out.append((body, local, bool(below)))
+    return out
+
+
+def _world(d: mujoco.MjData, body: int, local: np.ndarray) -> np.ndarray:
+    return d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+
+
+def contact_stats(m: mujoco.MjModel, targets: np.ndarray) -> ContactStats:
     """Replay a walk's CPG targets (T, 12) from the stand pose on MuJoCo C and measure its soles.
 
     The targets are those a walk sent (`Evaluator.trace(...).targets`); the replay steps exactly
-    as the native backend does, so it is the same walk.
+    as the native backend does (same start, same control, same substeps), so it is the same walk.
     """
     from mjxcpg import cpg
     from mjxcpg.robot import actuator_ids
 
     act = actuator_ids(m, cpg.CPG_JOINTS)
     n_sub = int(round(0.01 / m.opt.timestep))
+    control_dt = n_sub * m.opt.timestep
     d = _stand(m)
-    floor = m.geom(C.FLOOR_GEOM).id
-    soles = {m.geom(C.LEFT_SOLE_GEOM).id: 0, m.geom(C.RIGHT_SOLE_GEOM).id: 1}
-    sole_body = [m.geom_bodyid[g] for g in soles]
-    dt = m.opt.timestep
-    peak = 0.0
-    loaded = creep_t = creep_s = cone_t = 0.0
-    f6 = np.zeros(6)
-    jacp = np.zeros((3, m.nv))
-    for t in range(len(targets) if steps is None else steps):
-        d.ctrl[act] = targets[t]
+    per_point = LOADED_FZ / 4  # a sole stands on about four points
+    peak = loaded = creep_t = creep_s = cone_t = 0.0
+    points = _loaded_points(m, d, per_point)
+    for target in targets:
+        start = [(b, local, below, _world(d, b, local)) for b, local, below in points]
+        d.ctrl[act] = target
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
-            # per sole: normal force, tangential force (world), mu, force-weighted contact point
-            fz = np.zeros(2)
-            ft = np.zeros((2, 3))
-            mu = np.zeros(2)
-            point = np.zeros((2, 3))
-            for i in range(d.ncon):
-                c = d.contact[i]
-                pair = {int(c.geom[0]), int(c.geom[1])}
-                if floor not in pair:
-                    continue
-                (sole,) = pair - {floor}
-                if sole not in soles:
-                    continue
-                s = soles[sole]
-                peak = max(peak, -float(c.dist))
-                mujoco.mj_contactForce(m, d, i, f6)
-                frame = c.frame.reshape(3, 3)
-                fz[s] += f6[0]
-                ft[s] += f6[1] * frame[1] + f6[2] * frame[2]
-                mu[s] = c.friction[0]
-                point[s] += f6[0] * c.pos
-            for s in range(2):
-                if fz[s] <= LOADED_FZ:
-                    continue
-                loaded += dt
-                p = point[s] / fz[s]
-                mujoco.mj_jac(m, d, jacp, None, p, sole_body[s])
-                slip = float(np.linalg.norm((jacp @ d.qvel)[:2])) * dt
-                tangential = float(np.linalg.norm(ft[s][:2]))
-                if tangential < INSIDE_CONE * mu[s] * fz[s]:
-                    creep_t += dt
-                    creep_s += slip
-                else:
-                    cone_t += dt
+            for i, _body in _sole_contacts(m, d):
+                peak = max(peak, -float(d.contact[i].dist))
+        mujoco.mj_kinematics(m, d)
+        touching = {b for _, b in _sole_contacts(m, d)}
+        for b, local, below, p0 in start:
+            loaded += control_dt
+            if not below:
+                cone_t += control_dt
+            elif b in touching:
+                creep_t += control_dt
+                creep_s += float(np.linalg.norm((_world(d, b, local) - p0)[:2]))
+        points = _loaded_points(m, d, per_point)
     return ContactStats(
         peak_penetration=peak,
         loaded_time=loaded,

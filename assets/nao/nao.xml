@@ -26,16 +26,26 @@
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
 
   <!--
-    timestep 5 ms: two physics substeps per 10 ms control step; stable with the servos below and
-      the sole contacts (1 ms gave the same standing drift to 1e-4 m, at 5x the cost).
-    implicitfast: joint damping and actuator damping integrated implicitly, so the stiff, heavily
-      damped servos need no smaller step; MJX supports it and it costs no more than Euler.
-    Newton solver, 4 iterations, 8 line-search iterations: few contacts (8 at most), converges in
-      1-3 iterations while standing; fixed small counts keep MJX's unrolled loops short.
-    pyramidal cone: cheaper in MJX than elliptic for condim 3.
+    Physics options, each chosen by measurement (`python experiments/model_choices.py` reruns the
+    comparison; tests/test_fidelity.py holds the result; the README has the figures).
+    timestep 2 ms: five physics steps per 10 ms control step. At 5 ms no contact stiff enough to
+      keep the soles from sinking (6.6-10 mm while walking) and creeping (about 30 mm/s below the
+      friction cone) stayed stable, and explicit damping (below) needs h < 1.1 x the servos'
+      mechanical time constant (1.75 ms on the ankle roll: at 2.5 ms its first step overshoots
+      NAO's top speed by 34 %, at 2 ms by 8 %).
+    Euler with explicit joint damping (eulerdamp disabled): the implicit integrators fold the
+      servos' large back-EMF damping into the velocity update after the constraint solve, so the
+      solver mispredicts how a damped leg moves and loaded soles drifted 4-7 mm/s below the cone;
+      explicit damping keeps constraints and integration consistent. Euler also costs MJX less
+      than implicitfast (no second factorisation).
+    elliptic cone, impratio 5: the true friction cone (a pyramid's diagonal holds only mu/sqrt(2),
+      and soles slid there at 0.71-0.8 mu Fz) with friction rows five times stiffer than the
+      normal, which is what stops creep. (With implicit damping at 5 ms it blew up within 25 steps.)
+    Newton, 4 iterations, 8 line-search iterations: converges in 1-3 while walking; small fixed
+      counts keep MJX's unrolled loops short.
   -->
-  <option timestep="0.005" integrator="implicitfast" solver="Newton" iterations="4"
-          ls_iterations="8" cone="pyramidal">
+  <option timestep="0.002" integrator="Euler" solver="Newton" iterations="4"
+          ls_iterations="8" cone="elliptic" impratio="5">
     <flag eulerdamp="disable"/>
   </option>
 
@@ -90,8 +100,14 @@
       <geom contype="0" conaffinity="0" group="1" rgba="0.95 0.95 0.95 1"/>
     </default>
     <default class="sole">
-      <!-- 16 x 8 cm sole; friction 1.0 against the floor (rubber sole on carpet, roughly). -->
+      <!--
+        16 x 8 cm sole; friction 1.0 against the floor (rubber sole on carpet, roughly).
+        solref 4 ms (twice the timestep, the stiffest MuJoCo keeps stable) and solimp 0.95-0.99:
+        a hard contact that sinks under 1 mm standing and under 2 mm while walking. The floor
+        carries the same values, so the pair's mix is these.
+      -->
       <geom contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001" group="3"
+            solref="0.004 1" solimp="0.95 0.99 0.001"
             rgba="0.2 0.2 0.8 0.5"/>
     </default>
   </default>
@@ -110,7 +126,7 @@
   <worldbody>
     <light pos="0 -1 2" dir="0 0.5 -1" directional="true"/>
     <geom name="floor" type="plane" size="5 5 0.05" material="grid" contype="0" conaffinity="1"
-          condim="3" friction="1.0 0.005 0.0001"/>
+          condim="3" friction="1.0 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
     <!-- follows the robot's centre of mass from the front left, for renders of a walk -->
     <camera name="track" mode="trackcom" pos="0.7 -0.8 0.4" xyaxes="0.776 0.631 0 -0.108 0.134 0.985"/>
     <body name="torso" pos="0 0 0.33">
