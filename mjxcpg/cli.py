@@ -19,6 +19,8 @@ import os
 import sys
 from pathlib import Path
 
+from mjxcpg.constants import CPG_STARTS
+
 EXIT_OK, EXIT_NOTHING, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "mjxcpg"
 
@@ -134,12 +136,19 @@ def _walk_options(
         + f"{walk.horizon} = {walk.horizon * walk.control_dt:g} s)",
     )
     p.add_argument("--model", type=Path, default=None, help="an MJCF file instead of NAO's")
+    p.add_argument(
+        "--cpg-start",
+        choices=CPG_STARTS,
+        default=None,
+        help=f"how the CPG starts (default {walk.cpg_start}: the pacemaker on its limit cycle; "
+        "report: the report's kick, a negative extensor potential)",
+    )
 
 
 def _evaluator(args, space=None):
     from mjxcpg.objective import make_evaluator
 
-    return make_evaluator(args.backend, args.horizon, args.model, space)
+    return make_evaluator(args.backend, args.horizon, args.model, space, args.cpg_start)
 
 
 # ------------------------------------------------------------------ commands
@@ -160,8 +169,11 @@ def _run_walk(args, h) -> None:
     from mjxcpg.objective import default_walk
 
     check_same_model(h, args.model)
+    walk = h.meta.get("walk") or {}
     if args.horizon is None:
-        args.horizon = (h.meta.get("walk") or {}).get("horizon") or default_walk().horizon
+        args.horizon = walk.get("horizon") or default_walk().horizon
+    if args.cpg_start is None:
+        args.cpg_start = walk.get("cpg_start")
 
 
 def _best_of_run(args):
@@ -347,6 +359,7 @@ def cmd_compare(args) -> int:
             "backend": args.backend,
             "horizon": args.horizon,
             "model": str(args.model) if args.model is not None else None,
+            "cpg_start": args.cpg_start,
         }.items()
         if v is not None
     }
@@ -391,7 +404,7 @@ def cmd_robustness(args) -> int:
         _say(f"no parameter set in {args.run} reached {args.line}")
         return EXIT_NOTHING
     # Per-walk perturbed models need mujoco.batch: the native backend, whatever the run used.
-    ev = make_evaluator("native", args.horizon, args.model)
+    ev = make_evaluator("native", args.horizon, args.model, cpg_start=args.cpg_start)
     out = recheck(ev, x, trials=args.trials, seed=args.seed)
     out["line"], out["n_sets"] = args.line, len(x)
     out["context"] = walk_context(ev)

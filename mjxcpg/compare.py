@@ -43,6 +43,7 @@ class CompareConfig:
     backend: str = "auto"
     horizon: int | None = None  # control steps; None: the walk's default (rollout.WalkConfig)
     model: str | None = None  # an MJCF file; None: the packaged NAO model
+    cpg_start: str | None = None  # how the CPG starts (cpg.CPG_STARTS); None: the walk's default
     checkpoints: tuple[int, ...] = (300, 600, 900, 1200)
     lines: tuple[float, ...] = STANDARD_LINES
     options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
@@ -76,6 +77,13 @@ class CompareConfig:
             raise UsageError(f"unknown backend {self.backend!r}; choose one of {backend_names()}")
         if self.model is not None:
             self.model = str(self.model)
+        if self.cpg_start is not None:
+            from mjxcpg.cpg import CPG_STARTS
+
+            if self.cpg_start not in CPG_STARTS:
+                raise UsageError(
+                    f"unknown cpg_start {self.cpg_start!r}; choose one of {CPG_STARTS}"
+                )
         if not isinstance(self.checkpoints, list | tuple):
             raise UsageError(f"checkpoints must be a list of evaluations, got {self.checkpoints!r}")
         for c in self.checkpoints:
@@ -216,7 +224,7 @@ def run_compare(
     out = Path(out)
     algs = check(cfg, out, resume)
     if evaluator is None:
-        evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model)
+        evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model, cpg_start=cfg.cpg_start)
     objective = make_objective(evaluator)
     out.mkdir(parents=True, exist_ok=True)
     with DirLock(out):

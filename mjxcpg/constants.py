@@ -130,6 +130,10 @@ def body_name(link: str, side: str = "") -> str:
     return f"{side.lower()}_{link}" if side else link
 
 
+# How the CPG network starts (cpg.init_state): "limit-cycle", the pacemaker on its cycle (the
+# default), or "report", the report's kick (a negative extensor potential).
+CPG_STARTS = ("limit-cycle", "report")
+
 # Names the reward, the fall check and the renderer read.
 LEFT_SOLE_SITE = "l_sole"
 RIGHT_SOLE_SITE = "r_sole"

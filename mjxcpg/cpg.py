@@ -22,7 +22,7 @@ import numpy as np
 from flax import struct
 from jax.typing import ArrayLike
 
-from mjxcpg.constants import JOINTS
+from mjxcpg.constants import CPG_STARTS, JOINTS
 
 # Oscillator constants from Cristiano et al., as the report uses them (DESIGN.md, "The CPG").
 # τ and τ' are the values at k_f = 1; the report scales both by k_f (eq. 4).
@@ -158,7 +158,6 @@ def zero_state() -> CPGState:
 # How the network starts. "limit-cycle" (the default): the pacemaker on its cycle, so the gait has
 # a known phase from step 0. "report": the report's kick, the pacemaker's extensor potential
 # negative (u1 = REPORT_KICK, everything else 0), which starts it with a transient.
-CPG_STARTS = ("limit-cycle", "report")
 REPORT_KICK = -0.1
 
 

@@ -30,12 +30,13 @@ def default_walk():
     return WalkConfig()
 
 
-def walk_config(horizon: int | None = None):
-    """The walk settings with `horizon` control steps (default: WalkConfig's)."""
+def walk_config(horizon: int | None = None, cpg_start: str | None = None):
+    """The walk settings with `horizon` control steps and the CPG's start (default: WalkConfig's)."""
     from mjxcpg.rollout import WalkConfig
 
+    given = {"horizon": horizon, "cpg_start": cpg_start}
     try:
-        return WalkConfig() if horizon is None else WalkConfig(horizon=horizon)
+        return WalkConfig(**{k: v for k, v in given.items() if v is not None})
     except (TypeError, ValueError) as err:
         raise UsageError(str(err)) from None
 
@@ -64,6 +65,7 @@ def make_evaluator(
     horizon: int | None = None,
     model_path: str | os.PathLike | None = None,
     space=None,
+    cpg_start: str | None = None,
 ):
     """The evaluator for a command's walk settings; bad settings raise before any walk."""
     from mjxcpg.evaluator import Evaluator
@@ -74,7 +76,7 @@ def make_evaluator(
     return Evaluator(
         space=space or SearchSpace.default(),
         backend=backend,
-        cfg=walk_config(horizon),
+        cfg=walk_config(horizon, cpg_start),
         model_path=model_path,
     )
 

@@ -53,14 +53,33 @@ def test_joint_ranges_match_reference(model):
         np.testing.assert_allclose(model.joint(j).range, [lo, hi], atol=1e-6, err_msg=j)
 
 
-def test_actuators_force_limited_to_joint_effort(model):
+def test_servo_parameters_follow_the_motor_table(model):
+    """Cap, kp, back-EMF damping and armature of every actuated joint are constants.SERVOS'."""
     names = [model.actuator(i).name for i in range(model.nu)]
     assert tuple(names) == C.ACTUATED_JOINTS
     for j in C.ACTUATED_JOINTS:
-        act = model.actuator(j)
+        servo, act, joint = C.JOINT_SERVO[j], model.actuator(j), model.joint(j)
         assert model.joint(act.trnid[0]).name == j
-        np.testing.assert_allclose(act.forcerange, [-C.JOINT_EFFORT[j], C.JOINT_EFFORT[j]])
         assert act.forcelimited[0]
+        np.testing.assert_allclose(
+            act.forcerange, [-servo.hold_torque, servo.hold_torque], rtol=1e-4
+        )
+        np.testing.assert_allclose(act.gainprm[0], servo.kp, rtol=1e-4, err_msg=j)
+        np.testing.assert_allclose(act.biasprm[1], -servo.kp, rtol=1e-4, err_msg=j)
+        np.testing.assert_allclose(joint.damping, servo.damping, rtol=1e-4, err_msg=j)
+        np.testing.assert_allclose(joint.armature, servo.armature, rtol=1e-3, err_msg=j)
+
+
+def test_servo_table_gives_nao_joint_speeds():
+    """Motor no-load speed through each reduction is NAO's published joint speed (within 1 %)."""
+    for j in C.JOINTS:
+        assert C.JOINT_SERVO[j].no_load_speed == pytest.approx(C.JOINT_VELOCITY[j], rel=0.01), j
+
+
+def test_hip_yaw_pitch_follower_carries_no_motor(model):
+    """The one hip yaw-pitch motor's back-EMF and rotor sit on the left joint only."""
+    follower = model.joint("RHipYawPitch")
+    assert follower.damping[0] == 0 and follower.armature[0] == 0
 
 
 def test_hip_yaw_pitch_joints_are_coupled(model):

@@ -1,0 +1,494 @@
+"""Regenerate every result the README states: one command, so no number can drift from the code.
+
+    python experiments/make_docs.py                 # every stage, in order (~1 h on 2 cores)
+    python experiments/make_docs.py sweep fidelity  # some stages
+
+Stages (each runs the user-facing `mjxcpg` commands or the library's measurements, writes its raw
+results to docs/results/<stage>.json and its table into the README between the markers
+`<!-- make_docs:NAME -->` and `<!-- /make_docs:NAME -->`):
+
+- sweep: `mjxcpg sweep -n 1200 --backend native --render-best` for seeds 0 and 1; the sweep table,
+  the best walker's GIF, and experiments/walkers.json (every walking set >= 0.1 of the two sweeps,
+  which tests/test_fidelity.py holds to the contact limits).
+- fidelity: servo step, push and contact measurements (mjxcpg.fidelity) on the model and on the
+  0.1 model (assets/nao/nao_v1.xml): the servo and contact tables.
+- compare: `mjxcpg compare --config experiments/report.toml` (random, GA, BO; 1200 each; 3 seeds),
+  the counts table and figure, and how many qualified sets of each algorithm really walk.
+- variants: the 1200-evaluation comparison of random, GA, BO and CMA-ES (seed 0) on model variants
+  (servos as in 0.1, friction 0.7 / 1.3, the report's CPG start): does the ranking hold?
+- robustness: `mjxcpg robustness` on each algorithm's seed-0 run of the comparison.
+
+Runs go to runs/docs/ (kept: a stage reuses a finished run, and `--fresh` starts again).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+RESULTS = DOCS / "results"
+RUNS = ROOT / "runs" / "docs"
+README = ROOT / "README.md"
+WALKERS = ROOT / "experiments" / "walkers.json"
+V1 = ROOT / "assets" / "nao" / "nao_v1.xml"
+
+SWEEP_SEEDS = (0, 1)
+VARIANT_ALGOS = ("random", "ga", "bo", "cmaes")
+WALK_SAMPLE = 30  # qualified sets checked for stepping per run (all when fewer)
+
+
+# ------------------------------------------------------------------ plumbing
+def mjxcpg(*args: str) -> str:
+    """Run one `mjxcpg` command; its stdout. A failure stops the stage with the command's stderr."""
+    exe = Path(sys.executable).parent / "mjxcpg"  # the console script, as a user runs it
+    cmd = [str(exe) if exe.exists() else "mjxcpg", *map(str, args)]
+    print("$ mjxcpg " + " ".join(map(str, args)), flush=True)
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise SystemExit(f"failed ({res.returncode}): {' '.join(cmd)}\n{res.stderr[-3000:]}")
+    print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    return res.stdout
+
+
+def splice(name: str, text: str) -> None:
+    """Put `text` into the README between the markers of `name` (which must exist)."""
+    start, end = f"<!-- make_docs:{name} -->", f"<!-- /make_docs:{name} -->"
+    readme = README.read_text()
+    if start not in readme or end not in readme:
+        raise SystemExit(f"README.md has no {start} ... {end} block")
+    head, rest = readme.split(start, 1)
+    _, tail = rest.split(end, 1)
+    README.write_text(f"{head}{start}\n{text.strip()}\n{end}{tail}")
+
+
+def save(stage: str, data: dict) -> None:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"{stage}.json").write_text(json.dumps(data, indent=1))
+
+
+def table(head: list[str], rows: list[list], align: str | None = None) -> str:
+    """A Markdown table; `align` one of l/r per column (default: first left, rest right)."""
+    align = align or "l" + "r" * (len(head) - 1)
+    sep = ["---" if a == "l" else "---:" for a in align]
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(sep) + " |"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def machine() -> str:
+    """CPU model and core count, for the tables' captions."""
+    name = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{name}, {os.cpu_count()} cores"
+
+
+def walking_share(model_path, params: np.ndarray, rewards: np.ndarray, line: float, seed=0):
+    """(walking, checked) among the sets >= line: gait.analyse of up to WALK_SAMPLE of them."""
+    from mjxcpg import gait
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.robot import load_model
+
+    idx = np.flatnonzero(rewards >= line)
+    if len(idx) > WALK_SAMPLE:
+        idx = np.sort(np.random.default_rng(seed).choice(idx, WALK_SAMPLE, replace=False))
+    if len(idx) == 0:
+        return 0, 0
+    model = load_model(model_path)
+    ev = Evaluator(backend="native", model=model, model_path=model_path)
+    walking = sum(gait.analyse(model, ev.trace(params[i]).qpos).walking for i in idx)
+    return int(walking), len(idx)
+
+
+def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(params (n, 10), reward (n,)) of a search run, in evaluation order."""
+    from mjxcpg.history import History
+
+    h = History.load(run)
+    return np.asarray(h["params"]), np.asarray(h.reward)
+
+
+# -------------------------------------------------------------------- stages
+def stage_sweep(fresh: bool) -> None:
+    from mjxcpg import fidelity
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.robot import load_model
+
+    rows, walkers, data = [], [], {}
+    model = load_model()
+    ev = Evaluator(backend="native", model=model)
+    for seed in SWEEP_SEEDS:
+        out = RUNS / f"sweep_s{seed}"
+        if fresh or not (out / "sweep.json").exists():
+            shutil.rmtree(out, ignore_errors=True)
+            args = ["-n", 1200, "--seed", seed, "--backend", "native", "--out", out]
+            mjxcpg("sweep", *args, *(["--render-best"] if seed == 0 else []))
+        s = json.loads((out / "sweep.json").read_text())
+        npz = np.load(out / "sweep.npz")
+        data[f"seed{seed}"] = s
+        gaits = s["qualified_gaits"]
+        walking = [g for g in gaits if g["walking"]]
+        p = s["percentiles"]
+        rows.append(
+            [
+                seed,
+                f"{s['fell_fraction']:.1%}",
+                f"{p['p50']:+.3f} / {p['p99']:+.3f} / {p['max']:+.3f}",
+                s["at_or_above_0.07"],
+                s["at_or_above_0.1"],
+                f"{len(walking)} of {len(gaits)}",
+                s["walking_at_or_above_0.1"],
+                s["diverged"],
+                f"{s['wall_s']:.1f} s",
+            ]
+        )
+        for g in walking:
+            if g["reward"] < 0.1:
+                continue
+            x = npz["params"][g["index"]]
+            tr = ev.trace(x)
+            st = fidelity.contact_stats(model, tr.targets)
+            walkers.append(
+                {
+                    "sweep_seed": seed,
+                    "index": g["index"],
+                    "reward": float(tr.result["reward"]),
+                    "params": [float(v) for v in x],
+                    "lifts": g["lifts"],
+                    "peak_penetration_mm": 1000 * st.peak_penetration,
+                    "creep_mm_per_s": 1000 * st.creep_rate,
+                    "creep_contact_s": st.creep_time,
+                }
+            )
+        if seed == 0:
+            for name in ("best_walk.gif", "best_walk_strip.png"):
+                if (out / name).exists():
+                    shutil.copy(out / name, DOCS / name)
+    walkers.sort(key=lambda w: -w["reward"])
+    WALKERS.write_text(
+        json.dumps(
+            {
+                "about": "every walking set >= 0.1 of `mjxcpg sweep -n 1200 --backend native` "
+                "seeds 0 and 1 on assets/nao/nao.xml, written by experiments/make_docs.py",
+                "walkers": walkers,
+            },
+            indent=1,
+        )
+    )
+    save("sweep", {"sweeps": data, "walkers": walkers})
+    head = ["seed", "fell", "reward median / p99 / max", "≥ 0.07", "≥ 0.1"]
+    head += ["walking of ≥ 0.07", "walking ≥ 0.1", "diverged", "wall"]
+    text = table(head, rows)
+    text += f"\n\n({machine()}.) The walkers ≥ 0.1 (`experiments/walkers.json`):\n\n"
+    wrows = []
+    for w in walkers:
+        params = ",".join(f"{v:.4f}" for v in w["params"])
+        wrows.append(
+            [
+                f"{w['reward']:+.3f}",
+                f"{w['lifts'][0]} / {w['lifts'][1]}",
+                f"{w['peak_penetration_mm']:.2f} mm",
+                f"{w['creep_mm_per_s']:.2f} mm/s",
+                f"`{params}`",
+            ]
+        )
+    text += table(["reward", "lifts L / R", "sole sink", "creep below cone", "params"], wrows)
+    text += (
+        "\n\nThe 4-decimal parameters above round the sets the sweep walked; walks are chaotic, so "
+        "`mjxcpg evaluate --params` on them can end elsewhere. The full-precision sets are in "
+        "`experiments/walkers.json`."
+    )
+    splice("sweep", text)
+
+
+def stage_fidelity(fresh: bool) -> None:
+    from mjxcpg import constants as C
+    from mjxcpg import cpg, fidelity
+    from mjxcpg.robot import actuator_ids, load_model
+
+    joints = ("LHipPitch", "LKneePitch", "LAnklePitch", "LHipRoll", "LAnkleRoll")
+    joints += ("LHipYawPitch", "LShoulderPitch", "LShoulderRoll", "HeadYaw", "LWristYaw")
+    rows, data = [], {"servos": []}
+    for j in joints:
+        sv = C.JOINT_SERVO[j]
+        new = fidelity.servo_step(C.MODEL_XML, j, step=1.0)
+        old = fidelity.servo_step(V1, j, step=1.0)
+        rise_new = fidelity.servo_step(C.MODEL_XML, j, step=0.3).rise_time
+        rise_old = fidelity.servo_step(V1, j, step=0.3).rise_time
+        # NAO slews at its top speed at best: 10-90 % of a 0.3 rad step takes at least this long
+        rise_nao = 0.24 / C.JOINT_VELOCITY[j]
+        data["servos"].append(
+            {
+                "joint": j,
+                "servo": sv.name,
+                "top_speed": new.top_speed,
+                "top_speed_v1": old.top_speed,
+                "nao_speed": C.JOINT_VELOCITY[j],
+                "hold_torque": new.hold_torque,
+                "hold_torque_v1": old.hold_torque,
+                "nao_stall_torque": sv.stall_torque,
+                "nao_rated_effort": C.JOINT_EFFORT[j],
+                "rise_ms": 1000 * rise_new,
+                "rise_ms_v1": 1000 * rise_old,
+                "rise_ms_nao_bound": 1000 * rise_nao,
+                "envelope_excess": new.envelope_excess,
+            }
+        )
+        rows.append(
+            [
+                j,
+                f"{sv.motor.model}, {sv.reduction:g}:1",
+                f"**{new.top_speed:.2f}** / {old.top_speed:.2f} / {C.JOINT_VELOCITY[j]:.2f}",
+                f"**{new.hold_torque:.2f}** / {old.hold_torque:.2f} / {sv.stall_torque:.2f}",
+                f"**{1000 * rise_new:.0f}** / {1000 * rise_old:.0f} / ≥ {1000 * rise_nao:.0f}",
+            ]
+        )
+    head = ["joint", "motor, reduction", "top speed rad/s", "holding torque N·m", "0.3 rad rise ms"]
+    servo_text = table(head, rows, "llrrr")
+    servo_text += (
+        "\n\nEach cell: **this model** / the 0.1 model (`nao_v1.xml`) / NAO. NAO's speed is the "
+        "published maximum joint speed; NAO's torque the motor's stall torque through the "
+        "reduction before gear losses (Aldebaran quotes no efficiency; the model takes 0.7); "
+        "NAO's rise time is the 10-90 % travel (0.24 rad) at that top speed, a lower bound. "
+        "Measured in MuJoCo C with the torso held, gravity and contacts off, the target stepped "
+        "by 1 rad (speed) or 0.3 rad (rise); holding torque is the drive's cap, met by a locked "
+        f"joint. Torque stayed inside the motor's line in every step (worst excess "
+        f"{max(s['envelope_excess'] for s in data['servos']):.1e} N·m)."
+    )
+    splice("servos", servo_text)
+
+    walkers = json.loads(WALKERS.read_text())["walkers"] if WALKERS.exists() else []
+    crow = []
+    for label, path in (("this model", C.MODEL_XML), ("0.1 model", V1)):
+        m = load_model(path)
+        stand = np.asarray(m.key(C.STAND_KEYFRAME).ctrl)[actuator_ids(m, cpg.CPG_JOINTS)]
+        st = fidelity.contact_stats(m, np.tile(stand, (200, 1)))
+        fwd, side = fidelity.push(m), fidelity.push(m, (0.0, 5.0, 0.0))
+        entry = {
+            "push_forward_mm": 1000 * fwd,
+            "push_sideways_mm": 1000 * side,
+            "standing_penetration_mm": 1000 * st.peak_penetration,
+        }
+        data[label] = entry
+        crow.append(
+            [label, f"{1000 * fwd:.2f} / {1000 * side:.2f}", f"{1000 * st.peak_penetration:.2f}"]
+        )
+    if walkers:
+        pen = max(w["peak_penetration_mm"] for w in walkers)
+        creep = max(w["creep_mm_per_s"] for w in walkers)
+        crow[0] += [f"{pen:.2f}", f"{creep:.2f}"]
+    else:
+        crow[0] += ["–", "–"]
+    # the 0.1 model's figures while walking, measured on its own README walker
+    v1_walker = np.array([0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211])
+    v1_walker = np.concatenate([v1_walker, [-0.2239, 0.5038]])
+    from mjxcpg.evaluator import Evaluator
+
+    m1 = load_model(V1)
+    tr = Evaluator(backend="native", model=m1, model_path=V1).trace(v1_walker)
+    st1 = fidelity.contact_stats(m1, tr.targets)
+    crow[1] += [f"{1000 * st1.peak_penetration:.2f}", f"{1000 * st1.creep_rate:.2f}"]
+    data["v1_walker"] = {"reward": tr.result["reward"], "pen": st1.peak_penetration}
+    head = ["model", "5 N push, slide in 1 s (fwd / side) mm", "standing sink mm"]
+    head += ["walking sink mm (max)", "creep below cone mm/s (max)"]
+    text = table(head, crow, "lrrrr")
+    text += (
+        f"\n\nWalking figures: the worst of the {len(walkers)} walkers ≥ 0.1 above (this model) "
+        "and the 0.1 model's README walker (`--params 0.7648,...,0.5038`) on the 0.1 model. "
+        "Creep is per contact point, the net drift of the sole's material point over each control "
+        "step "
+        "while that point carries over 1.3 N and its friction force is below 0.8·μ·Fz "
+        "(`mjxcpg.fidelity.contact_stats`)."
+    )
+    splice("contacts", text)
+    save("fidelity", data)
+
+
+def _counts(run: Path, lines=(0.07, 0.1)) -> dict:
+    _, r = run_rewards(run)
+    out = {"fell": int((r[:1200] < -0.1).sum())}
+    out.update({f">={x}": int((r[:1200] >= x).sum()) for x in lines})
+    return out
+
+
+def stage_compare(fresh: bool) -> None:
+    out = RUNS / "report"
+    if fresh:
+        shutil.rmtree(out, ignore_errors=True)
+    if not (out / "timing.json").exists():
+        resume = ["--resume"] if out.exists() else []
+        mjxcpg("compare", "--config", "experiments/report.toml", "--out", out, *resume)
+    wall = json.loads((out / "timing.json").read_text())["wall_s"]
+    shutil.copy(out / "counts.png", DOCS / "compare_3seeds.png")
+    shutil.copy(out / "counts.csv", DOCS / "compare_3seeds.csv")
+    import csv
+
+    rows_csv = list(csv.DictReader((out / "counts.csv").open()))
+    by = {(r["algorithm"], int(r["evaluations"]), float(r["line"])): r for r in rows_csv}
+    algos = sorted({r["algorithm"] for r in rows_csv}, key=["random", "ga", "bo"].index)
+    rows = []
+    for algo in algos:
+        for cp in (300, 600, 900, 1200):
+            cells = [algo, cp]
+            for line in (-0.1, 0.07, 0.1):
+                r = by[(algo, cp, line)]
+                cells.append(f"{float(r['mean']):.1f} ± {float(r['std']):.1f} ({r['per_seed']})")
+            rows.append(cells)
+    text = table(["algorithm", "evals", "fell (< −0.1)", "≥ 0.07", "≥ 0.1"], rows, "lrrrr")
+    walk_rows, walk = [], {}
+    for algo in algos:
+        got, checked = 0, 0
+        for seed in range(3):
+            run = out / algo / f"seed{seed}"
+            x, r = run_rewards(run)
+            w, c = walking_share(None, x[:1200], r[:1200], 0.1, seed)
+            got, checked = got + w, checked + c
+        walk[algo] = (got, checked)
+        walk_rows.append([algo, f"{got} of {checked}" if checked else "– (none ≥ 0.1)"])
+    text += (
+        f"\n\nMean ± standard deviation over seeds 0-2 (each seed in brackets); {wall / 60:.1f} "
+        f"min on {machine()}, native backend. Of the sets ≥ 0.1 (up to {WALK_SAMPLE} sampled per "
+        "run), how many really step (`gait.analyse`):\n\n"
+    )
+    text += table(["algorithm", "walking among the sets ≥ 0.1 checked"], walk_rows)
+    splice("compare", text)
+    save("compare", {"rows": rows_csv, "wall_s": wall, "walking": walk})
+
+
+def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
+    """name -> (model file, extra compare arguments) of each model variant."""
+    import mujoco
+
+    from mjxcpg import constants as C
+
+    vdir = RUNS / "variant_models"
+    vdir.mkdir(parents=True, exist_ok=True)
+    out: dict[str, tuple[Path | None, list[str]]] = {"NAO model (default)": (None, [])}
+    v1 = mujoco.MjModel.from_xml_path(str(V1))
+    spec = mujoco.MjSpec.from_file(str(C.MODEL_XML))
+    for j in spec.joints:
+        if j.name:
+            jid = v1.joint(j.name).id
+            j.damping = float(v1.dof_damping[v1.jnt_dofadr[jid]])
+            j.armature = float(v1.dof_armature[v1.jnt_dofadr[jid]])
+    for a in spec.actuators:
+        aid = v1.actuator(a.name).id
+        a.gainprm = list(v1.actuator_gainprm[aid])
+        a.biasprm = list(v1.actuator_biasprm[aid])
+        a.forcerange = list(v1.actuator_forcerange[aid])
+    path = vdir / "nao_servos_v1.xml"
+    path.write_text(spec.to_xml())
+    out["servos as in 0.1"] = (path, [])
+    for mu in (0.7, 1.3):
+        spec = mujoco.MjSpec.from_file(str(C.MODEL_XML))
+        for g in spec.geoms:
+            if g.name == C.FLOOR_GEOM or C.is_sole_geom(g.name):
+                g.friction = [mu, g.friction[1], g.friction[2]]
+        path = vdir / f"nao_friction{mu}.xml"
+        path.write_text(spec.to_xml())
+        out[f"friction {mu}"] = (path, [])
+    out["report's CPG start"] = (None, ["--cpg-start", "report"])
+    return out
+
+
+def stage_variants(fresh: bool) -> None:
+    rows, data = [], {}
+    for name, (path, extra) in _variant_models().items():
+        slug = name.split(" (")[0].replace(" ", "_").replace("'", "")
+        out = RUNS / "variants" / slug
+        if fresh:
+            shutil.rmtree(out, ignore_errors=True)
+        if not (out / "timing.json").exists():
+            args = ["--algos", ",".join(VARIANT_ALGOS), "--seeds", 1, "--backend", "native"]
+            args += ["--out", out, *extra, *(["--model", path] if path else [])]
+            mjxcpg("compare", *args, *(["--resume"] if out.exists() else []))
+        counts = {}
+        for algo in VARIANT_ALGOS:
+            run = out / algo / "seed0"
+            x, r = run_rewards(run)
+            c = _counts(run)
+            c["walking"], c["checked"] = walking_share(path, x[:1200], r[:1200], 0.1)
+            counts[algo] = c
+        order = sorted(VARIANT_ALGOS, key=lambda a: -counts[a][">=0.07"])
+        ranking = " > ".join(order)
+        data[name] = {"counts": counts, "ranking": ranking}
+        rows.append(
+            [name]
+            + [
+                f"{counts[a]['>=0.07']} / {counts[a]['>=0.1']} ({counts[a]['walking']}w)"
+                for a in VARIANT_ALGOS
+            ]
+            + [ranking]
+        )
+    text = table(["model", *VARIANT_ALGOS, "ranking at 0.07"], rows, "lrrrrl")
+    text += (
+        "\n\nSets ≥ 0.07 / ≥ 0.1 in the first 1200 evaluations, seed 0, native backend, and in "
+        f"brackets how many of the sets ≥ 0.1 step (`gait.analyse`, up to {WALK_SAMPLE} "
+        "checked). `servos as in 0.1`: this model's contacts and solver with the 0.1 servos "
+        "(2.5-3.6x too slow); friction: sole and floor μ; the report's CPG start: the "
+        "pacemaker kicked by a negative extensor potential instead of started on its cycle."
+    )
+    splice("variants", text)
+    save("variants", data)
+
+
+def stage_robustness(fresh: bool) -> None:
+    rows, data = [], {}
+    for algo in ("random", "ga", "bo"):
+        run = RUNS / "report" / algo / "seed0"
+        path = run / "robustness.json"
+        if fresh or not path.exists():
+            mjxcpg("robustness", run, "--line", 0.1, "--trials", 16)
+        if not path.exists():
+            rows.append([algo, "–", "–"])
+            continue
+        r = json.loads(path.read_text())
+        data[algo] = r
+        share = r.get("fraction_at_or_above_0.1")
+        rows.append([algo, r["n_sets"], f"{share:.0%}" if share is not None else "–"])
+    text = table(["algorithm", "sets ≥ 0.1 (seed 0)", "perturbed walks still ≥ 0.1"], rows)
+    splice("robustness", text)
+    save("robustness", data)
+
+
+STAGES = {
+    "sweep": stage_sweep,
+    "fidelity": stage_fidelity,
+    "compare": stage_compare,
+    "variants": stage_variants,
+    "robustness": stage_robustness,
+}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("stages", nargs="*", choices=[*STAGES, []], help="default: all, in order")
+    p.add_argument("--fresh", action="store_true", help="rerun the stages' runs from scratch")
+    args = p.parse_args(argv)
+    os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count={os.cpu_count()}")
+    for name in args.stages or STAGES:
+        t0 = time.perf_counter()
+        print(f"== {name}", flush=True)
+        STAGES[name](args.fresh)
+        print(f"== {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
