@@ -52,13 +52,11 @@ class OptionError(ValueError):
     """A bad algorithm option: an unknown name, a wrong type, or a value outside its domain."""
 
 
+# Values arrive from Python, TOML or the CLI's JSON-ish `--option key=value`: an int where a float
+# goes is accepted, but a bool is never a number, a float never an int (2.5 and 50.0 batch sizes
+# are refused alike: no silent rounding), a string never a number, and every float is finite.
 def _typed(name: str, value: Any, kind: Any) -> Any:
-    """`value` as the option type `kind` (bool, int, float, str or a tuple of pairs), or raise.
-
-    Values arrive from Python, TOML or the CLI's JSON-ish `--option key=value`, so a number may
-    come as an int where a float goes (accepted), but a bool is never a number, a float is never
-    an int (2.5 or 50.0 batch sizes are refused), and every float must be finite.
-    """
+    """`value` as the option type `kind` (bool, int, float, str or a tuple of pairs), or raise."""
     if kind is bool:
         if isinstance(value, bool | np.bool_):
             return bool(value)
@@ -97,18 +95,15 @@ def check(name: str, value: Any, ok: bool, want: str) -> None:
         raise OptionError(f"option {name} must be {want}, got {value!r}")
 
 
+# Subclasses declare one typed field per option with its default, and check domains in
+# `validate`; construction checks types then domains, so no instance holds a bad value.
 @dataclasses.dataclass(frozen=True)
 class Options:
-    """An algorithm's options, frozen and validated in one place (as evosax's `Params`).
-
-    Subclasses declare one typed field per option with its default and check domains in
-    `validate`; `from_dict` is the one way in (names, types), `to_dict` the one way out (JSON).
-    """
+    """An algorithm's options, frozen and validated in one place (as evosax's `Params`)."""
 
     @classmethod
     def from_dict(cls, options: Mapping[str, Any], owner: str = "") -> Options:
         """The options from keyword values; unknown names, wrong types and bad values raise."""
-        hints = typing.get_type_hints(cls)
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(options) - set(names))
         if unknown:
@@ -116,9 +111,12 @@ class Options:
                 f"unknown option {unknown[0]!r} for {owner or cls.__name__}; "
                 f"valid: {', '.join(names)}"
             )
-        return cls(**{k: _typed(k, v, hints[k]) for k, v in options.items()})
+        return cls(**options)
 
     def __post_init__(self):
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _typed(f.name, getattr(self, f.name), hints[f.name]))
         self.validate()
 
     def validate(self) -> None:
@@ -134,13 +132,10 @@ class Options:
 
 
 class Algorithm(abc.ABC):
-    """Base class: an ask/tell optimiser over the unit cube that maximises reward.
-
-    A subclass names its options class in `Options`; `self.config` holds the validated values.
-    """
+    """Base class: an ask/tell optimiser over the unit cube that maximises reward."""
 
     name: ClassVar[str]
-    Options: ClassVar[type[Options]] = Options
+    Options: ClassVar[type[Options]] = Options  # the options class; `self.config` its instance
 
     def __init__(self, dim: int, **options: Any):
         if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim < 1:

@@ -14,7 +14,7 @@ re-propose the incumbent.
 
 Speed. GPJax's own `conjugate_mll` builds the Gram matrix pair by pair and differentiates
 through the Cholesky factorisation: measured here at n = 1200, 0.4 s for the value and
-0.7-1.2 s per gradient (DESIGN.md: a 200-step Adam fit took ~75 s). The objective handed to
+0.7-1.2 s per gradient (a 200-step Adam fit took ~75 s). The objective handed to
 `gpx.fit_lbfgs` here is the same log marginal likelihood (a test holds it equal to
 `gpx.objectives.conjugate_mll` to 1e-8), with a vectorised Gram matrix and the gradient with
 respect to it written out, dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r: one factorisation and
@@ -263,20 +263,17 @@ def condition(h: Hypers, X: Float[Array, "N d"], y_std: Float[Array, " N"], mask
     return Posterior(X=X, mask=mask, hypers=h, alpha=alpha, K_inv=K_inv)
 
 
+# The rank-q block update: with B = k(X_old, X_new), the Schur complement
+# S = k(X_new, X_new) + noise I - B^T K^-1 B and V = K^-1 B - E (E the new rows' unit columns),
+# the new inverse is K^-1 + V S^-1 V^T: ~4 N^2 q flops (0.33 GFLOP at N = 1280, q = 50) against
+# ~2.3 N^3 (4.8 GFLOP) to factorise and invert. Round-off grows with each update, so BO
+# refactorises at every refit; a test holds the update to a fresh factorisation.
 @partial(jax.jit, static_argnames="q")
 def extend(
     h: Hypers, K_inv: Float[Array, "N N"], X: Float[Array, "N d"], y_std: Float[Array, " N"],
     mask, n_old, *, q: int
 ) -> Posterior:  # fmt: skip
-    """The GP with hyperparameters `h` conditioned on padded data whose first `n_old` rows have
-    the inverse `K_inv` (zero elsewhere) and whose rows n_old .. n_old + q - 1 are new (those
-    with mask 1), by a rank-q block update instead of a new factorisation.
-
-    With B = k(X_old, X_new), S = k(X_new, X_new) + noise I - B^T K^-1 B (the Schur complement)
-    and V = K^-1 B - E (E the new rows' unit columns), the new inverse is K^-1 + V S^-1 V^T:
-    about 4 N^2 q flops (0.33 GFLOP at N = 1280, q = 50) against ~2.3 N^3 (4.8 GFLOP) for a
-    factorisation and inverse. Round-off grows with each update, so BO refactors at every refit.
-    """
+    """The posterior given rows n_old .. n_old + q - 1 (mask 1) too, from K^-1 of rows < n_old."""
     h = jax.tree.map(jnp.asarray, h)
     N = X.shape[0]
     new = n_old + jnp.arange(q)
