@@ -12,7 +12,7 @@ DT = 0.01
 N_STEPS = 2000  # 20 s; one length everywhere so each traced function compiles once
 SETTLE = 200  # skip the first 2 s when measuring a steady rhythm
 
-# Which joints each gain and bias drives, from the report / DESIGN.md (written independently of
+# Which joints each gain and bias drives, from the report's Fig. 1 (written independently of
 # the module's table, on purpose). Each base name gets an L and an R joint.
 GAIN_JOINTS = {
     1: "HipPitch",
@@ -48,7 +48,7 @@ def period(o: np.ndarray) -> float:
 
 @pytest.mark.parametrize("kf", [cpg.DEFAULT_KF, 0.8])
 def test_pacemaker_period_is_about_2_2_kf(kf):
-    """The pacemaker period is ≈ 2.2·k_f s (DESIGN.md), so k_f sets the walking rhythm."""
+    """The pacemaker period is ≈ 2.2·k_f s (measured with an independent Euler integration), so k_f sets the walking rhythm."""
     o = trace(cpg.default_params(kf=kf))[SETTLE:, cpg.PACEMAKER]
     assert period(o) == pytest.approx(2.2 * kf, rel=0.1)
 

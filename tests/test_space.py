@@ -7,7 +7,7 @@ import pytest
 from mjxcpg import cpg
 from mjxcpg.space import DEFAULT_K, SearchSpace, parse_params
 
-# DESIGN.md's parameter table, typed here independently of the module on purpose.
+# The report's parameter table (docs/design.md), typed here independently of the module on purpose.
 TABLE = {
     "GAIN1": (0.01, 1.0),
     "GAIN2": (0.01, 1.0),
