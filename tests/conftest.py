@@ -1,14 +1,14 @@
 """Shared fixtures. Environment first: these must be set before JAX or MuJoCo initialise."""
 
 import os
-from pathlib import Path
 
 # Two XLA host devices, as the CLI sets up on a 2-core machine, so sharding is exercised.
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
-# Compiled MJX programs persist between test runs, outside the repository.
-os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path.home() / ".cache" / "mjxcpg" / "jax"))
-os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
+from mjxcpg import cache  # noqa: E402  (standard library only)
 from mjxcpg.devices import use_offscreen_gl  # noqa: E402  (imports neither JAX nor MuJoCo)
+
+# Compiled MJX programs persist between test runs, outside the repository, keyed to this machine.
+cache.configure()
 
 use_offscreen_gl()  # OSMesa where installed; otherwise the render tests skip with the reason
 
