@@ -187,3 +187,18 @@ def test_show_names_a_damaged_run_and_skips_it_only_when_asked(tmp_path, capsys)
     cap = capsys.readouterr()
     assert "left out damaged run" in cap.err and "random/seed_1" in cap.err
     assert cap.out.splitlines()[2].split()[:2] == ["random", "10"]
+
+
+@pytest.mark.parametrize("model", ["nao.xml", "nao_v1.xml"])
+def test_a_run_records_the_model_file_that_walked_it(tmp_path, capsys, model):
+    """The History names the model file and its SHA-256, so walks of two models never mix."""
+    from mjxcpg import constants as C
+    from mjxcpg.history import History
+    from mjxcpg.robot import model_identity
+
+    path = C.ASSET_DIR / model
+    out = tmp_path / "run"
+    args = ["search", "--algo", "random", "--budget", "5", "--out", str(out), "--model", str(path)]
+    assert main([*args, "--backend", "native", "--horizon", "5", "--option", "batch_size=5"]) == 0
+    assert History.load(out).meta["model"] == model_identity(path)
+    assert model_identity(C.ASSET_DIR / "nao.xml") != model_identity(C.ASSET_DIR / "nao_v1.xml")
