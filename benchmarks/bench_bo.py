@@ -8,8 +8,9 @@ states below differ only in what the next `ask` must do. Each row times that `as
 due, conditioning, GP-BUCB batch of 50 at n = 1200, bucket 1280), interleaved row by row so the
 shared cores' load hits all rows alike; medians over the repeats, with the mean acquisition
 score of the batch (higher is better; comparable between rows of the same posterior).
-The default BO at n = 1200 is the rank-q row: in a 1200 run it refits at n = 300, 400, 500,
-650, 850 and 1100 only (`refit_growth` 0.25), so the amortised row weighs 6 refit asks of 18.
+The default BO at n = 1200 is the rank-q row with 1024 candidates: in a 1200 run it refits at
+n = 300, 400, 500, 650, 850 and 1100 only (`refit_growth` 0.25); the amortised row adds those
+six refits, scaled by bucket size cubed, spread over the run's 18 asks.
 """
 
 from __future__ import annotations
@@ -65,13 +66,15 @@ def main() -> None:
     refit_due = s1.replace(n_fit=(n - q) // 2)  # the data doubled since the last fit
     no_cache = s1.replace(K_inv=None)
     # (label, algorithm options, state the ask starts from)
+    c4096 = {"n_candidates": 4096}
     rows = [
-        ("old batch: refit 10 L-BFGS it + factorise + propose 4096", {}, refit_due),
-        ("refit 5 L-BFGS it + factorise + propose 4096", {"fit_iters_warm": 5}, refit_due),
-        ("no refit: factorise + propose 4096", {}, no_cache),
-        ("no refit: rank-q update + propose 4096 (default)", {}, s1),
-        ("no refit: rank-q update + propose 1024", {"n_candidates": 1024}, s1),
-        ("no refit: rank-q update + propose 8 starts x 5 steps", {"n_steps": 5}, s1),
+        ("old batch: refit 10 L-BFGS it + factorise + propose 4096", c4096, refit_due),
+        ("refit 5 L-BFGS it + factorise + propose 4096", c4096 | {"fit_iters_warm": 5}, refit_due),
+        ("no refit: factorise + propose 4096", c4096, no_cache),
+        ("no refit: rank-q update + propose 4096", c4096, s1),
+        ("no refit: rank-q update + propose 1024 (default)", {}, s1),
+        ("no refit: rank-q update + propose 1024, 8 starts x 5 steps", {"n_steps": 5}, s1),
+        ("refit due (10 L-BFGS it) + factorise + propose 1024", {}, refit_due),
     ]
     algos = [make("bo", d, q=q, fit_iters_cold=50, **opts) for _, opts, _ in rows]
     times = [[] for _ in rows]
@@ -87,7 +90,7 @@ def main() -> None:
             if r:
                 times[i].append(dt)
                 scores[i].append(float(np.mean(s.last["pred_mean"] + s.last["pred_std"])))
-                if i == 3:
+                if i == 4:
                     spread.append(min_pairwise_distance(U))
 
     print(f"n={n} d={d} q={q} repeats={args.repeats} load average={os.getloadavg()}")
@@ -95,8 +98,12 @@ def main() -> None:
     med = [statistics.median(t) for t in times]
     for (label, _, _), m, sc in zip(rows, med, scores, strict=True):
         print(f"{label:<58} {m:9.2f} {statistics.median(sc):12.4f}")
-    amortised = (6 * med[0] + 12 * med[3]) / 18
-    print(f"{'amortised over a 1200 run (6 refit asks of 18), at n=1200':<58} {amortised:9.2f}")
+    # A run's 6 refits fall in buckets 512 (3), 768, 1024 and 1280; a refit costs ~N^3, so all
+    # six together cost ~1.9 refits at N = 1280, spread over 18 asks.
+    refit_cost = med[6] - med[4]
+    n3 = sum((N / 1280) ** 3 for N in (512, 512, 512, 768, 1024, 1280))
+    amortised = med[4] + n3 * refit_cost / 18
+    print(f"{'default, amortised over a 1200 run (6 refits in 18 asks)':<58} {amortised:9.2f}")
     print(f"kappa=1 batch: min distance within a batch {min(spread):.3f}")
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory (ru_maxrss): {peak_mib:.0f} MiB")

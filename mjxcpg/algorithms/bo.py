@@ -53,7 +53,7 @@ class BOOptions(Options):
     acquisition: str = "ucb"
     line: float = 0.07  # the level-set acquisition's standard line (reward units)
     beta: float = 1.96  # the level-set acquisition's sigma weight
-    n_candidates: int = 4096
+    n_candidates: int = 1024  # 4096 scored no better batch and cost 13.5 GFLOP against 3.4
     n_best: int = 32
     pool_size: int = 512
     n_starts: int = 8
