@@ -116,6 +116,13 @@ def walking_share(model_path, params: np.ndarray, rewards: np.ndarray, line: flo
     return int(walking), len(idx)
 
 
+def run_dir(out: Path, algo: str, seed: int) -> Path:
+    """Where a comparison keeps one algorithm's run of one seed."""
+    from mjxcpg import compare
+
+    return compare.run_dir(out, algo, seed)
+
+
 def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
     """(params (n, 10), reward (n,)) of a search run, in evaluation order."""
     from mjxcpg.history import History
@@ -355,7 +362,7 @@ def stage_compare(fresh: bool) -> None:
     for algo in algos:
         got, checked = 0, 0
         for seed in range(3):
-            run = out / algo / f"seed{seed}"
+            run = run_dir(out, algo, seed)
             x, r = run_rewards(run)
             w, c = walking_share(None, x[:1200], r[:1200], 0.1, seed)
             got, checked = got + w, checked + c
@@ -420,7 +427,7 @@ def stage_variants(fresh: bool) -> None:
             mjxcpg("compare", *args, *(["--resume"] if out.exists() else []))
         counts = {}
         for algo in VARIANT_ALGOS:
-            run = out / algo / "seed0"
+            run = run_dir(out, algo, 0)
             x, r = run_rewards(run)
             c = _counts(run)
             c["walking"], c["checked"] = walking_share(path, x[:1200], r[:1200], 0.1)
@@ -451,7 +458,7 @@ def stage_variants(fresh: bool) -> None:
 def stage_robustness(fresh: bool) -> None:
     rows, data = [], {}
     for algo in ("random", "ga", "bo"):
-        run = RUNS / "report" / algo / "seed0"
+        run = run_dir(RUNS / "report", algo, 0)
         path = run / "robustness.json"
         if fresh or not path.exists():
             mjxcpg("robustness", run, "--line", 0.1, "--trials", 16)
