@@ -4,6 +4,11 @@ Two workloads at each batch size: uniform random sets from the default space (th
 where most robots fall within a second) and sets that survive the full 6 s (every robot walks
 600 control steps). Both backends run in one process, so their figures share the machine's
 load; compile time is the first call's extra time, reported apart; medians of `--repeats` runs.
+
+Beside the rollouts it measures each engine's bare-step ceiling in the same run: a bare
+`lax.scan` of `mjx.step` from the stand pose, sharded over the devices, and `mujoco.batch` on all
+threads. A backend's rollout rate in physics steps per second (walked steps only, fallen robots
+not counted) over its ceiling is the share of the engine's speed the rollout machinery keeps.
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ def run_bench(args) -> int:
     """The `bench` command."""
     import jax
 
+    from mjxcpg.backends.speed import record_rates
     from mjxcpg.evaluator import Evaluator
     from mjxcpg.space import SearchSpace
 
@@ -69,14 +75,23 @@ def run_bench(args) -> int:
     }
     rows = []
     for b in backends:
+        impl = evs[b].impl
+        batches = sorted({*sizes, *(impl.runs_at(n) for n in sizes)})
+        ceil = {n: impl.ceiling(n, args.repeats) for n in batches}
+        for n, c in ceil.items():
+            print(f"{b:6s} bare step  batch={n:5d}  {c / 1e3:7.1f}k steps/s", flush=True)
+            rows.append({"backend": b, "ceiling_batch": n, "ceiling_steps_per_s": c})
         for w, xs in workloads.items():
             for n in sizes:
                 r = _time(evs[b], xs[:n], args.repeats)
-                r.update(backend=b, workload=w)
+                # the engine's best: its bare step at this batch or at the batch it really runs
+                best = max(ceil[n], ceil[impl.runs_at(n)])
+                r.update(backend=b, workload=w, of_ceiling=r["physics_steps_per_s"] / best)
                 rows.append(r)
                 print(
                     f"{b:6s} {w:9s} n={n:5d}  {r['rollouts_per_s']:8.1f} rollouts/s  "
                     f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  "
+                    f"{r['of_ceiling']:4.0%} of bare step  "
                     f"compile {r['compile_s']:5.1f} s  fell {r['fell_fraction']:.0%}",
                     flush=True,
                 )
@@ -89,13 +104,22 @@ def run_bench(args) -> int:
             if "mjx" in pick and "native" in pick:
                 ratio = pick["mjx"]["rollouts_per_s"] / pick["native"]["rollouts_per_s"]
                 print(f"MJX / native, {w}, n={n}: {ratio:.2f}")
+    record_rates(
+        {
+            r["backend"]: r["rollouts_per_s"]
+            for r in rows
+            if r.get("workload") == "uniform" and r["n"] == max(sizes)
+        }
+    )
     meta = {
         "machine": platform.processor() or platform.machine(),
         "platform": platform.platform(),
         "devices": [str(d) for d in jax.devices()],
+        "device_kind": jax.devices()[0].device_kind,
         "repeats": args.repeats,
         "survivor_pool": len(pool),
     }
+    print(f"devices: {meta['device_kind']} x {len(jax.devices())}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))

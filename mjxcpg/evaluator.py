@@ -26,9 +26,10 @@ from mjxcpg.space import SearchSpace
 
 BACKENDS = tuple(backends.REGISTRY)
 
-# Bucket sizes: each costs one MJX compile per program, then is cached.
-DEFAULT_BUCKETS = (8, 32, 128, 512)
-DEFAULT_CHUNK = 50  # control steps per chunk (0.5 s): survivors are re-bucketed this often
+# MJX walk-slot pool sizes (the smallest holding the batch, else the largest), each one compile;
+# None: the backend's choice for this host (one pool of 32 on a CPU, see backends/mjx.py).
+DEFAULT_BUCKETS = None
+DEFAULT_CHUNK = 10  # MJX control steps between refills of the slots whose walks ended
 
 __all__ = ["BACKENDS", "Evaluator", "Results", "Trace", "auto_backend", "bucket_size"]
 
@@ -58,7 +59,7 @@ class Evaluator:
     cfg: rollout.WalkConfig = field(default_factory=rollout.WalkConfig)
     model: mujoco.MjModel | None = None  # an MjModel, or None to load `model_path`
     model_path: str | Path | None = None  # the MJCF file; None: the packaged NAO model
-    buckets: Sequence[int] = DEFAULT_BUCKETS
+    buckets: Sequence[int] | None = DEFAULT_BUCKETS
     chunk: int = DEFAULT_CHUNK
     nthread: int = 0  # native backend: 0 = all cores
 

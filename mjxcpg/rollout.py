@@ -213,8 +213,13 @@ def advance(
     ctl: Controls,
     cfg: WalkConfig,
     n_sub: int,
+    horizon: jax.Array | int | None = None,
 ) -> WalkState:
-    """One control step of one walk; a walk that is no longer alive does not change."""
+    """One control step of one walk; a fallen walk, or one at the horizon, does not change.
+
+    `horizon` (default cfg.horizon) may be traced, so one compiled program serves every horizon.
+    """
+    live = state.alive & (state.steps < (cfg.horizon if horizon is None else horizon))
     data = state.data
     hip = data.qpos[ctl.hip_pitch_qpos]
     cpg_state, ctrl = control(params, state.cpg, hip, state.steps, ctl, cfg)
@@ -225,7 +230,7 @@ def advance(
 
     data, _ = jax.lax.scan(physics, data, None, length=n_sub)
     finite = reward.is_sane(data.qpos, data.qvel)
-    take = state.alive & finite
+    take = live & finite
     keep = lambda new, old: jnp.where(take, new, old)  # noqa: E731
     fallen = reward.is_fallen(data.qpos[0:3], data.qpos[3:7])
     # Freeze only the fields the next step starts from; the rest of Data is derived from them in
@@ -237,8 +242,8 @@ def advance(
         data=data,
         cpg=jax.tree.map(keep, cpg_state, state.cpg),
         steps=state.steps + take.astype(jnp.int32),
-        alive=take & ~fallen,
-        diverged=state.diverged | (state.alive & ~finite),
+        alive=jnp.where(live, take & ~fallen, state.alive),
+        diverged=state.diverged | (live & ~finite),
     )
 
 
@@ -250,11 +255,12 @@ def run(
     cfg: WalkConfig,
     n_sub: int,
     n_steps: int,
+    horizon: jax.Array | int | None = None,
 ) -> WalkState:
     """`n_steps` control steps of one walk (a chunk of the horizon)."""
 
     def body(s, _):
-        return advance(model, params, s, ctl, cfg, n_sub), None
+        return advance(model, params, s, ctl, cfg, n_sub, horizon), None
 
     state, _ = jax.lax.scan(body, state, None, length=n_steps)
     return state

@@ -114,13 +114,13 @@ def test_divergence_is_a_flagged_fall_with_finite_reward(backend, params):
 
 
 def test_mjx_and_native_agree_on_a_short_horizon(space, params):
-    """Over the first 0.2 s (float32 MJX vs float64 C) rewards agree to 0.1 mm. Later the gaits'
-    contacts make round-off grow: measured on 16 random sets, max |Δreward| was 1e-6 at 20
-    steps, 1e-3 at 40 and 1e-2 at 60 (medians 2e-8, 3e-6, 1e-3)."""
-    kw = dict(space=space, cfg=WalkConfig(horizon=20), buckets=BUCKETS, chunk=20)
+    """Over the first 0.1 s (float32 MJX vs float64 C) rewards agree to 1 µm. Later the gaits'
+    contacts make round-off grow: measured on the 2 ms model over 16 random sets, max |Δreward|
+    3e-8 at 10 steps and 5e-4 at 20 (medians 1e-8, 2e-5)."""
+    kw = dict(space=space, cfg=WalkConfig(horizon=10), buckets=BUCKETS, chunk=20)
     a = Evaluator(backend="mjx", **kw)(params)
     b = Evaluator(backend="native", **kw)(params)
-    np.testing.assert_allclose(a.reward, b.reward, atol=1e-4)
+    np.testing.assert_allclose(a.reward, b.reward, atol=1e-6)
     np.testing.assert_array_equal(a.fell, b.fell)
 
 
@@ -148,12 +148,16 @@ def test_mjx_and_native_agree_on_falls_over_the_full_horizon(space):
     np.testing.assert_allclose(a.reward[:4], b.reward[:4], atol=2e-3)
 
 
-def test_no_recompile_within_a_bucket(mjx_short, params):
-    mjx_short(params[:3])  # warm: bucket 4
-    sizes = {n: f._cache_size() for n, f in mjx_short.impl.runs.items()}
-    mjx_short(params[:4])  # same bucket, other rows
-    mjx_short(params[1:2])  # one row: same bucket
-    assert {n: f._cache_size() for n, f in mjx_short.impl.runs.items()} == sizes
+def test_no_recompile_after_the_first_call(mjx_short, params, caplog):
+    """Every batch size runs the pools' programs compiled on the first call (jax.log_compiles)."""
+    mjx_short(params)  # warm: pools 4 and 16
+    programs = dict(mjx_short.impl.programs)
+    with jax.log_compiles(), caplog.at_level("DEBUG"):
+        mjx_short(params[:3])
+        mjx_short(params[1:2])
+        mjx_short(np.concatenate([params, params, params]))
+    assert not [r for r in caplog.records if "Compiling" in r.getMessage()]
+    assert mjx_short.impl.programs == programs
 
 
 def test_bucket_sizes():
@@ -171,10 +175,11 @@ def test_more_rows_than_the_largest_bucket(mjx_short, space):
 
 def test_batch_is_split_over_both_cpu_devices(mjx_short, space):
     """The walks' state lives half on each of the two host devices conftest asks XLA for."""
-    p = mjx_short.impl.place(mjx_short._params(space.sample(np.random.default_rng(1), 3)))
-    qpos = mjx_short.impl.init(p).data.qpos  # bucket 4: two walks per device
-    shards = qpos.addressable_shards
-    assert {s.device for s in shards} == set(jax.devices()) and len(jax.devices()) == 2
+    impl = mjx_short.impl
+    p = impl.place(mjx_short._params(space.sample(np.random.default_rng(1), 4)))
+    state, _ = impl.program(4)(p, impl.blank(4), impl.place(np.ones(4, bool)), SHORT.horizon)
+    shards = state.data.qpos.addressable_shards
+    assert len(jax.devices()) == 2 and {s.device for s in shards} == set(jax.devices())
     assert [s.data.shape[0] for s in shards] == [2, 2]
 
 
@@ -183,7 +188,7 @@ def test_non_finite_controls_are_a_diverged_fall(backend, space):
     """k_f = 0.01 sends the CPG's targets to NaN from step 62: a diverged fall on both backends
     (MuJoCo C would zero the controls and report a healthy walk)."""
     slow = SearchSpace.from_config({"fixed": {"kf": 0.01}})
-    cfg = WalkConfig(horizon=80, ramp_steps=SHORT.ramp_steps)  # SHORT's compiled programs
+    cfg = WalkConfig(horizon=80, ramp_steps=SHORT.ramp_steps)  # SHORT's programs: horizon is traced
     ev = Evaluator(space=slow, backend=backend, cfg=cfg, buckets=BUCKETS, chunk=20)
     res = ev(_standing_sets(space, 1))
     assert res.diverged[0] and res.fell[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 import mujoco
@@ -20,6 +21,20 @@ def bucket_size(n: int, buckets: Sequence[int]) -> int:
     return buckets[-1]
 
 
+# Physics steps per bare-step measurement: long enough to swamp the call's dispatch.
+CEILING_STEPS = 40
+
+
+def median_time(fn, repeats: int) -> float:
+    """Median wall time of `repeats` calls of fn, seconds."""
+    times = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
 class Backend:
     """Walks batches of CPG parameter sets on one model; subclasses supply the physics."""
 
@@ -29,7 +44,7 @@ class Backend:
         self,
         model: mujoco.MjModel,
         cfg: rollout.WalkConfig,
-        buckets: Sequence[int],
+        buckets: Sequence[int] | None,
         chunk: int,
         nthread: int = 0,
     ):
@@ -37,7 +52,7 @@ class Backend:
             raise ValueError(f"chunk must be at least 1 control step, got {chunk}")
         self.model = model
         self.cfg = cfg
-        self.buckets = tuple(buckets)
+        self.buckets = tuple(buckets or ())
         self.chunk = chunk
         self.nthread = nthread
         self.n_sub = rollout.substeps(model, cfg)
@@ -51,6 +66,14 @@ class Backend:
     def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
         """One walk (leaves (1, ...)): its result (1,), qpos (horizon, nq) after each control
         step and the CPG targets (horizon, 12); rows past the result's steps are unused."""
+        raise NotImplementedError
+
+    def runs_at(self, n: int) -> int:
+        """The batch size the physics really steps for a call of n walks."""
+        return n
+
+    def ceiling(self, batch: int, repeats: int = 3) -> float:
+        """Physics steps/s of the bare engine stepping `batch` robots from the stand pose."""
         raise NotImplementedError
 
     def perturbed(

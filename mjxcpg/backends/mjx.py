@@ -1,121 +1,184 @@
-"""The MJX backend: `jit(vmap(...))` over the walks, the batch axis sharded over every device.
+"""The MJX backend: a fixed pool of walk slots, `jit(vmap(...))` over them, sharded over devices.
 
-Batches are padded to a few bucket sizes so a GA generation (30), a BO batch (50) and BO's
-initial design (300) reuse compiled programs. The horizon runs in chunks; after each chunk the
-fallen robots' results are final and only the survivors are carried, re-bucketed, into the next
-chunk, so the robots that fall in the first second (most random sets) cost next to nothing.
-Padding rows are copies of real rows whose results are thrown away.
+A batch of any size runs through one compiled program of `slots` walks: every `chunk` control
+steps the host reads which walks ended (fell, diverged, or reached the horizon), records their
+results and refills those slots with the next waiting candidates, which start at the stand pose
+in the next chunk. Each walk freezes at its exact last step, so its result does not depend on the
+chunk length or on its neighbours; slots with nobody left to walk re-step a frozen state.
+
+Why a pool rather than one padded bucket per batch (measured on 2 cores, docs/speed.md): per-walk
+MJX throughput on a CPU falls as the batch grows (the working set leaves the caches), padding 300
+walks into a 512 bucket left 41 % of it empty, and every bucket and chunk length is a compile of
+20-45 s. Slots keep the batch small and full, and one program serves every batch size.
 """
 
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from mjxcpg import rollout
-from mjxcpg.backends.base import Backend, bucket_size
+from mjxcpg import cpg, rollout
+from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
 from mjxcpg.cpg import CPGParams
 from mjxcpg.devices import batch_sharding
 from mjxcpg.rollout import WalkResult
 
 
-def live_pad(live: np.ndarray, b: int) -> np.ndarray:
-    """Rows `live` padded to length b with copies of the first."""
-    return np.concatenate([live, np.repeat(live[:1], b - len(live))])
-
-
-def _take(tree, rows: np.ndarray):
+def _rows(tree, rows: np.ndarray):
     """Rows of every leaf of a batched PyTree, on the host."""
     return jax.tree.map(lambda a: np.asarray(a)[rows], tree)
 
 
+# Walk-slot pool sizes when the caller names none (each one compile). On 2 CPU cores 32 slots
+# ran fastest per walk (docs/speed.md), so one pool serves every batch, and the walks still
+# going when the queue runs dry finish in 8; an accelerator wants wide batches.
+CPU_SLOTS = (8, 32)
+ACCELERATOR_SLOTS = (256, 1024, 4096, 16384)
+
+
 class MJXBackend(Backend):
-    """MJX on every local device: buckets, sharding, survivor chunks."""
+    """MJX on every local device: a refilled pool of walk slots, sharded, one program per size."""
 
     name = "mjx"
 
     def __init__(self, model, cfg, buckets, chunk, nthread=0):
+        if buckets is None:
+            buckets = CPU_SLOTS if jax.default_backend() == "cpu" else ACCELERATOR_SLOTS
         super().__init__(model, cfg, buckets, chunk, nthread)
         ndev = jax.device_count()
-        # every bucket must split evenly over the devices
+        # every pool size must split evenly over the devices
         self.buckets = tuple(sorted({ndev * math.ceil(b / ndev) for b in self.buckets}))
         self.sharding = batch_sharding()
         self._mx = mjx.put_model(model)
-        self._data0 = rollout.stand_data(model)
-        mx, ctl, xy0, data0 = self._mx, self.ctl, jnp.asarray(self.xy0), self._data0
-
-        def init(p):
-            del p  # every walk starts from the same stand pose; p only sets the batch size
-            return rollout.init(data0, cfg)
-
-        # the state is born split over the devices as the parameters are (else XLA puts it on one)
-        self._init = jax.jit(jax.vmap(init), out_shardings=self.sharding)
-        self.runs = {}  # control steps per chunk -> jitted chunk program
-        self._score = jax.jit(jax.vmap(lambda s: rollout.score(mx, s, xy0, ctl)))
+        self._start = rollout.init(rollout.stand_data(model), cfg)
+        self._horizon = np.int32(cfg.horizon)  # traced: every horizon shares the programs
+        self._jit = self._chunk()
+        self._p0 = jax.tree.map(np.asarray, cpg.default_params())  # one walk's parameter shapes
+        self.programs = {}  # slots -> the compiled chunk program
         self._trajectory = None
+        self.stats = {}  # the last walk's slots, chunks and walked control steps (for the bench)
 
-    def _run(self, n_steps: int):
-        """The jitted, vmapped chunk of n_steps control steps (the full chunk, or a remainder)."""
-        if n_steps not in self.runs:
-            mx, ctl, cfg, n_sub = self._mx, self.ctl, self.cfg, self.n_sub
-            self.runs[n_steps] = jax.jit(
-                jax.vmap(lambda p, s: rollout.run(mx, p, s, ctl, cfg, n_sub, n_steps))
-            )
-        return self.runs[n_steps]
+    def _chunk(self):
+        """The jitted, vmapped chunk: restart the `fresh` slots, run, score every slot."""
+        mx, ctl, cfg, n_sub, k = self._mx, self.ctl, self.cfg, self.n_sub, self.chunk
+        start, xy0 = self._start, jnp.asarray(self.xy0)
 
-    def _shard(self, tree):
+        def chunk(p, s, fresh, horizon):
+            s = jax.tree.map(lambda a, b: jnp.where(fresh, a, b), start, s)
+            s = rollout.run(mx, p, s, ctl, cfg, n_sub, k, horizon)
+            return s, rollout.score(mx, s, xy0, ctl)
+
+        return jax.jit(jax.vmap(chunk, in_axes=(0, 0, 0, None)), out_shardings=self.sharding)
+
+    def _compile(self, slots: int):
+        """The chunk program for `slots` walks, compiled ahead of time (or read from the cache)."""
+        p = self.place(jax.tree.map(lambda a: np.zeros((slots, *a.shape), a.dtype), self._p0))
+        fresh = self.place(np.zeros(slots, bool))
+        return self._jit.lower(p, self.blank(slots), fresh, self._horizon).compile()
+
+    def compile_pools(self, pools) -> None:
+        """Compile the chunk programs of these pool sizes, side by side (one thread each).
+
+        A batch that starts in the 32-slot pool may finish in the 8-slot one: compiling both at
+        once, before the first step, costs about the longer of the two compiles on 2 cores
+        instead of their sum (docs/speed.md).
+        """
+        todo = sorted(set(pools) - set(self.programs))
+        if len(todo) == 1:
+            self.programs[todo[0]] = self._compile(todo[0])
+        elif todo:
+            with ThreadPoolExecutor(len(todo)) as ex:
+                self.programs.update(zip(todo, ex.map(self._compile, todo), strict=True))
+
+    def program(self, slots: int):
+        """The compiled chunk program of `slots` walks."""
+        if slots not in self.programs:
+            self.compile_pools([slots])
+        return self.programs[slots]
+
+    def place(self, tree):
+        """A host PyTree with a slot axis first, split over the devices."""
         return jax.device_put(tree, self.sharding)
 
-    def place(self, params: CPGParams):
-        """A batch's parameters padded to its bucket and split over the devices."""
-        n = len(params.kf)
-        return self._shard(_take(params, live_pad(np.arange(n), bucket_size(n, self.buckets))))
-
-    def init(self, params):
-        """The walks of placed parameters at the stand pose (placed as the parameters are)."""
-        return self._init(params)
+    def blank(self, slots: int) -> rollout.WalkState:
+        """`slots` walks at the stand pose, placed (each is restarted before it walks)."""
+        return self.place(
+            jax.tree.map(lambda a: np.broadcast_to(a, (slots, *a.shape)), self._start)
+        )
 
     def walk(self, params: CPGParams) -> WalkResult:
         n = len(params.kf)
         out = WalkResult.empty(n)
-        step = self.buckets[-1]
-        for start in range(0, n, step):  # more than the largest bucket: in slices
-            rows = np.arange(start, min(start + step, n))
-            self._walk_slice(_take(params, rows), rows, out)
-        return out
-
-    def _walk_slice(self, params: CPGParams, rows: np.ndarray, out: WalkResult) -> None:
-        live = np.arange(len(rows))  # candidate rows of the slice still walking
-        b = bucket_size(len(live), self.buckets)
-        p = self._shard(_take(params, live_pad(live, b)))
-        state = self._init(p)
-        done = 0
+        slots = bucket_size(n, self.buckets)
+        self.compile_pools(b for b in self.buckets if b <= slots)  # the tail may need the smaller
+        who = np.full(slots, -1)  # candidate walking in each slot, -1: none
+        p = _rows(params, np.zeros(slots, int))  # host copy of the slots' parameters
+        state = self.blank(slots)
+        fresh = np.zeros(slots, bool)
+        queue = 0  # next candidate to start
+        chunks, slot_steps = 0, 0
         while True:
-            n = min(self.chunk, self.cfg.horizon - done)
-            state = self._run(n)(p, state)
-            done += n
-            alive = np.asarray(state.alive)[: len(live)]
-            finished = ~alive if done < self.cfg.horizon else np.ones_like(alive)
-            if finished.any():
-                out.put(rows[live[finished]], self._score(state), np.flatnonzero(finished))
-            if done >= self.cfg.horizon or not alive.any():
-                return
-            # carry the survivors (padded with copies of one of them) into the smallest bucket
-            keep = np.flatnonzero(alive)
-            live = live[keep]
-            b = bucket_size(len(live), self.buckets)
-            p = self._shard(_take(params, live_pad(live, b)))
-            state = self._shard(_take(state, live_pad(keep, b)))
+            free = np.flatnonzero(who < 0)[: n - queue]
+            if len(free):
+                who[free] = np.arange(queue, queue + len(free))
+                queue += len(free)
+                for leaf, src in zip(jax.tree.leaves(p), jax.tree.leaves(params), strict=True):
+                    leaf[free] = src[who[free]]
+                fresh[free] = True
+            busy = np.flatnonzero(who >= 0)
+            if len(busy) == 0:
+                self.stats = {
+                    "chunks": chunks,
+                    "slot_steps": slot_steps,
+                    "walked": int(out.steps.sum()),
+                }
+                return out
+            if queue == n and bucket_size(len(busy), self.buckets) < slots:
+                # the queue is drained: carry the last walks into a smaller pool, so a late
+                # survivor walks its remaining steps without a wide batch of idle slots
+                slots = bucket_size(len(busy), self.buckets)
+                rows = np.concatenate([busy, np.repeat(busy[:1], slots - len(busy))])
+                state = self.place(_rows(state, rows))
+                p, fresh = _rows(p, rows), fresh[rows]
+                who = np.concatenate([who[busy], np.full(slots - len(busy), -1)])
+            chunks += 1
+            slot_steps += slots * self.chunk
+            run = self.program(slots)
+            state, res = run(self.place(p), state, self.place(fresh), self._horizon)
+            res = jax.device_get(res)  # the one host sync per chunk: a few scalars per slot
+            fresh[:] = False
+            ended = (who >= 0) & (res.fell | (res.steps >= self.cfg.horizon))
+            if ended.any():
+                out.put(who[ended], res, ended)
+                who[ended] = -1
+
+    def runs_at(self, n: int) -> int:
+        return bucket_size(n, self.buckets)
+
+    def ceiling(self, batch: int, repeats: int = 3) -> float:
+        """A bare `lax.scan` of `mjx.step`, vmapped and sharded as the walks are."""
+        ndev = jax.device_count()
+        batch = ndev * -(-batch // ndev)
+        mx = self._mx
+
+        def scan(d):
+            return jax.lax.scan(lambda d, _: (mjx.step(mx, d), None), d, None, CEILING_STEPS)[0]
+
+        f = jax.jit(jax.vmap(scan))
+        d = self.place(self.blank(batch).data)
+        jax.block_until_ready(f(d))  # compile
+        return batch * CEILING_STEPS / median_time(lambda: jax.block_until_ready(f(d)), repeats)
 
     def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
         """One walk in a single scan that keeps its trajectory."""
         if self._trajectory is None:
-            mx, ctl, cfg, n_sub, data0 = self._mx, self.ctl, self.cfg, self.n_sub, self._data0
-            xy0 = jnp.asarray(self.xy0)
+            mx, ctl, cfg, n_sub = self._mx, self.ctl, self.cfg, self.n_sub
+            data0, xy0 = self._start.data, jnp.asarray(self.xy0)
             self._trajectory = jax.jit(
                 lambda p: rollout.trajectory(mx, p, data0, ctl, cfg, n_sub, xy0)
             )

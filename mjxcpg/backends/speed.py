@@ -1,10 +1,72 @@
-"""Which backend is faster on this host: the rule `--backend auto` follows."""
+"""Which backend is faster on this host: measured by `mjxcpg bench` and cached, else a rule.
+
+`mjxcpg bench` records each backend's rollouts/s on uniform random sets (its largest batch)
+under a key naming this host's CPU, core count, JAX devices and library versions; `auto_backend`
+picks the faster one recorded for this host. Unmeasured, the rule is the bench's finding on CPU
+hosts: MuJoCo C steps this model 3-5x faster per physics step than MJX on the same cores
+(docs/speed.md), so native wins on any CPU-only host; with an accelerator, MJX.
+"""
 
 from __future__ import annotations
 
-import jax
+import json
+import os
+import platform
+from pathlib import Path
+
+
+def _cache_file() -> Path:
+    root = os.environ.get("MJXCPG_CACHE_DIR") or Path.home() / ".cache" / "mjxcpg"
+    return Path(root) / "backend_speed.json"
+
+
+def host_key() -> str:
+    """What decides the backends' relative speed here: CPU, cores, JAX devices, versions."""
+    import jax
+    import mujoco
+
+    devices = jax.devices()
+    return "|".join(
+        [
+            platform.machine(),
+            platform.processor() or "",
+            str(os.cpu_count()),
+            f"{devices[0].platform}:{devices[0].device_kind}x{len(devices)}",
+            f"jax {jax.__version__}",
+            f"mujoco {mujoco.__version__}",
+        ]
+    )
+
+
+def record_rates(rates: dict[str, float]) -> None:
+    """Remember measured rollouts/s per backend for this host (the bench calls this)."""
+    if len(rates) < 2:
+        return
+    path = _cache_file()
+    try:
+        table = json.loads(path.read_text())
+    except (OSError, ValueError):
+        table = {}
+    table[host_key()] = {k: float(v) for k, v in rates.items()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(table, indent=2))
+    tmp.replace(path)
+
+
+def measured_rates() -> dict[str, float]:
+    """Rollouts/s per backend recorded for this host, or {} when never measured."""
+    try:
+        return dict(json.loads(_cache_file().read_text()).get(host_key(), {}))
+    except (OSError, ValueError, AttributeError):
+        return {}
 
 
 def auto_backend() -> str:
-    """native on a CPU-only host, mjx where JAX has an accelerator."""
+    """The backend measured faster on this host; unmeasured: native on a CPU-only host."""
+    import jax
+
+    rates = measured_rates()
+    if rates:
+        return max(sorted(rates), key=rates.get)
     return "native" if jax.default_backend() == "cpu" else "mjx"
