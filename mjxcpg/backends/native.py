@@ -7,7 +7,6 @@ steps. It is the reference for correctness (float64) and the fast CPU path.
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import mujoco.batch
 import numpy as np
@@ -47,8 +46,6 @@ class NativeBackend(Backend):
                 in_axes=(0, 0, 0, None),
             )
         )
-        self._chunks = {}  # control steps -> jitted open-loop CPG chunk
-        self.rollout_chunks = False  # physics a chunk at a time in C, where the CPG is open loop
 
     def walk(self, params: CPGParams) -> WalkResult:
         return self._walk(params)
@@ -59,23 +56,6 @@ class NativeBackend(Backend):
         qpos = np.stack([f[0][0] for f in frames])
         target = np.stack([f[1][0] for f in frames])
         return out, qpos, target
-
-    def _targets(self, k: int):
-        """The jitted open-loop CPG for k control steps from step t: targets (k, b, nu)."""
-        if k not in self._chunks:
-            ctl, cfg = self.ctl, self.cfg
-
-            def targets(p, s, t):
-                def body(s, i):
-                    hip = jnp.zeros((len(p.kf), 2), jnp.float32)
-                    return jax.vmap(lambda p, s, h: rollout.control(p, s, h, t + i, ctl, cfg))(
-                        p, s, hip
-                    )
-
-                return jax.lax.scan(body, s, jnp.arange(k, dtype=jnp.int32))
-
-            self._chunks[k] = jax.jit(targets)
-        return self._chunks[k]
 
     def ceiling(self, batch: int, repeats: int = 3) -> float:
         """`mujoco.batch` on all threads, every robot stepped, no controller between steps."""
@@ -130,15 +110,13 @@ class NativeBackend(Backend):
             xy0 = np.broadcast_to(self.xy0, (n, 2))
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
-        open_loop = record is None and not np.any(params.k) and self.rollout_chunks
-        t = 0
-        while t < self.cfg.horizon and w.alive.any():
-            if open_loop:  # the targets do not depend on the robot: a chunk of them at once
-                k = min(self.chunk, self.cfg.horizon - t)
-                cpg_state, target = self._targets(k)(params, cpg_state, np.int32(t))
-                w.chunk(np.asarray(target)[:, :n])
-                t += k
-                continue
+        # Per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop CPG
+        # targets, fallen robots cut at their falling step): measured against this loop in one
+        # process, 0.85x at 30 walks, 1.06-1.42x at 300-1200, and a blown-up walk could end one
+        # step later (docs/speed.md), so it was not kept.
+        for t in range(self.cfg.horizon):
+            if not w.alive.any():
+                break
             hip = np.zeros((b, 2), np.float32)
             hip[:n] = w.qpos[:, hip_adr]
             cpg_state, target = self._control(params, cpg_state, hip, t)
@@ -146,7 +124,6 @@ class NativeBackend(Backend):
             w.step(np.flatnonzero(w.alive), target)
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
-            t += 1
         alive, diverged, steps = w.alive, w.diverged, w.steps
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
         xy = reward.feet_midpoint(site_xpos, sites)
@@ -160,7 +137,6 @@ class _Walks:
         self.sim, self.n_sub = sim, n_sub
         self.qpos, self.qvel = sim.bind("qpos"), sim.bind("qvel")
         self.ctrl, self.state = sim.bind("ctrl"), sim.state
-        self.warmstart = sim.bind("qacc_warmstart")
         self.alive = np.ones(n, bool)
         self.diverged = np.zeros(n, bool)
         self.steps = np.zeros(n, np.int32)
@@ -197,52 +173,3 @@ class _Walks:
         self.steps[ids[ok]] += 1
         fallen = reward.is_fallen(self.qpos[ids, 0:3], self.qpos[ids, 3:7])
         self.alive[ids] = ok & ~fallen
-
-    def chunk(self, target: np.ndarray) -> None:
-        """k control steps of every live walk in one C rollout, targets (k, n, nu).
-
-        A walk that falls inside the chunk keeps the state of its falling step (the rest of the
-        chunk is thrown away); a walk with any sign of divergence replays the chunk step by step
-        from its start, so both paths end every walk at the same step in the same state.
-        """
-        live = np.flatnonzero(self.alive)
-        k, n_sub = len(target), self.n_sub
-        # walks whose targets go non-finite replay step by step (MuJoCo would zero the control)
-        nan = ~np.isfinite(target[:, live]).all(axis=(0, 2))
-        ids = live[~nan]
-        # a replay starts where the rollout did, the solver's warmstart included
-        saved, warm = self.state[ids].copy(), self.warmstart[ids].copy()
-        ctrl = np.repeat(target[:, ids].transpose(1, 0, 2), n_sub, axis=1)
-        rec = None
-        slow = np.ones(len(ids), bool)
-        if len(ids):
-            try:
-                rec = self.sim.rollout(k * n_sub, control=ctrl, record=["qpos", "qvel"], ids=ids)
-            except mujoco.batch.SimulationError:
-                rec = None
-        now_bad = self._bad()
-        if rec is not None:
-            q = rec["qpos"][:, n_sub - 1 :: n_sub]  # (m, k, nq) after each control step
-            v = rec["qvel"][:, n_sub - 1 :: n_sub]
-            slow = (now_bad[ids] != self.bad[ids]) | ~reward.is_sane(q, v).all(axis=1)
-        if slow.any():
-            self.state[ids[slow]] = saved[slow]
-            self.warmstart[ids[slow]] = warm[slow]
-            self.bad = now_bad
-        fast = ids[~slow]
-        if len(fast):
-            q = q[~slow]
-            fallen = reward.is_fallen(q[..., 0:3], q[..., 3:7])  # (m, k)
-            fell = fallen.any(axis=1)
-            first = np.where(fell, fallen.argmax(axis=1), k - 1)
-            self.steps[fast] += (first + 1).astype(np.int32)
-            self.alive[fast[fell]] = False
-            self.qpos[fast[fell]] = q[fell, first[fell]]
-        slow_ids = np.sort(np.concatenate([ids[slow], live[nan]]))
-        full = np.zeros((len(self.alive), target.shape[2]), target.dtype)
-        for j in range(k):  # the replay, step by step, of the walks that may have diverged
-            now = slow_ids[self.alive[slow_ids]]
-            if len(now) == 0:
-                break
-            full[now] = target[j, now]
-            self.step(now, full)
