@@ -15,8 +15,10 @@ The model per batch, in `ask` (so the last `tell` of a run costs nothing):
 - conditioning: after a refit the Gram matrix is factorised afresh (`gp.condition`); between
   refits the new batch enters by a rank-q block update of the cached K^-1 (`gp.extend`), exact
   in exact arithmetic (a test holds it to the fresh factorisation).
-Measured with `benchmarks/bench_bo.py` at n = 1200 (see its table); a refit batch still costs a
-factorisation and 10 L-BFGS iterations, the others only the update and the proposal.
+`benchmarks/bench_bo.py` at n = 1200, medians on 2 cores shared with other jobs (load ~7):
+the old batch (refit with 10 L-BFGS iterations, factorise, propose from 4096 candidates) 33.2 s;
+no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidates (the batch
+scored no lower) 3.8 s, the default's batch at n = 1200, 8.7x faster than the old one.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
 on data padded to a bucket, so `fit`, `condition`, `extend` and `propose` compile once per
