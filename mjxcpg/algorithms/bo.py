@@ -18,7 +18,11 @@ The model per batch, in `ask` (so the last `tell` of a run costs nothing):
 `benchmarks/bench_bo.py` at n = 1200, medians on 2 cores shared with other jobs (load ~7):
 the old batch (refit with 10 L-BFGS iterations, factorise, propose from 4096 candidates) 33.2 s;
 no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidates (the batch
-scored no lower) 3.8 s, the default's batch at n = 1200, 8.7x faster than the old one.
+scored no lower) 3.8 s, the default's batch at n = 1200, 8.7x faster than the old one. float32
+is no lever: the Gram matrix's condition number (~1e10) is beyond its 7 digits. What BO finds
+did not drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2:
+81, 182, 452 (74, 56, 134 more than 0.05 apart in the cube); before, refitting every batch and
+4096 candidates: 26, 92, 159.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
 on data padded to a bucket, so `fit`, `condition`, `extend` and `propose` compile once per
