@@ -21,7 +21,7 @@ no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidate
 scored no lower) 3.8 s, the default's batch at n = 1200, 8.7x faster than the old one. float32
 is no lever: the Gram matrix's condition number (~1e10) is beyond its 7 digits. What BO finds
 did not drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2:
-81, 182, 452 (74, 56, 134 more than 0.05 apart in the cube); before, refitting every batch and
+81, 182, 452 (69, 56, 134 at least 0.05 apart in the cube); before, refitting every batch and
 4096 candidates: 26, 92, 159.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
