@@ -17,8 +17,9 @@ The model per batch, in `ask` (so the last `tell` of a run costs nothing):
   in exact arithmetic (a test holds it to the fresh factorisation).
 `benchmarks/bench_bo.py` at n = 1200, medians on 2 cores shared with other jobs (load ~7):
 the old batch (refit with 10 L-BFGS iterations, factorise, propose from 4096 candidates) 33.2 s;
-no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidates (the batch
-scored no lower) 3.8 s, the default's batch at n = 1200, 8.7x faster than the old one. float32
+no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidates 3.8 s (the
+batch's mean mu + sd within 4 % of 4096's in two runs), the default's batch at n = 1200, 8.7x
+faster than the old one; a second run: 30.3 s against 4.2 s, amortised over a run 6.5 s. float32
 is no lever: the Gram matrix's condition number (~1e10) is beyond its 7 digits. What BO finds
 did not drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2:
 81, 182, 452 (69, 56, 134 at least 0.05 apart in the cube); before, refitting every batch and
@@ -59,7 +60,7 @@ class BOOptions(Options):
     acquisition: str = "ucb"
     line: float = 0.07  # the level-set acquisition's standard line (reward units)
     beta: float = 1.96  # the level-set acquisition's sigma weight
-    n_candidates: int = 1024  # 4096 scored no better batch and cost 13.5 GFLOP against 3.4
+    n_candidates: int = 1024  # 4096: batch within 4 % (bench_bo), 13.5 GFLOP to score, not 3.4
     n_best: int = 32
     pool_size: int = 512
     n_starts: int = 8
