@@ -63,7 +63,8 @@ def test_robustness_perturbations_change_the_walk(space):
     out = recheck(ev, np.array([WALKER]), trials=4, seed=1)
     r = np.array(out["rewards"])[0]
     assert np.all(np.isfinite(r)) and np.ptp(r) > 1e-4
-    assert 0.0 <= out["fraction_at_or_above_0.1"] <= 1.0
+    # the reported fraction is the share of these very rewards at the line, not any number in [0, 1]
+    assert out["fraction_at_or_above_0.1"] == pytest.approx(float(np.mean(r >= 0.1)))
 
 
 def test_non_finite_angles_are_refused_by_joint_and_sample():
