@@ -369,9 +369,10 @@ def stage_compare(fresh: bool) -> None:
         walk[algo] = (got, checked)
         walk_rows.append([algo, f"{got} of {checked}" if checked else "– (none ≥ 0.1)"])
     text += (
-        f"\n\nMean ± standard deviation over seeds 0-2 (each seed in brackets); {wall / 60:.1f} "
-        f"min on {machine()}, native backend. Of the sets ≥ 0.1 (up to {WALK_SAMPLE} sampled per "
-        "run), how many really step (`gait.analyse`):\n\n"
+        "\n\nMean ± standard deviation over seeds 0-2 (each seed in brackets), native "
+        f"backend, {machine()}; the last `mjxcpg compare` call into the directory took "
+        f"{wall / 60:.1f} min (`timing.json`). Of the sets ≥ 0.1 (up to {WALK_SAMPLE} sampled "
+        "per run), how many really step (`gait.analyse`):\n\n"
     )
     text += table(["algorithm", "walking among the sets ≥ 0.1 checked"], walk_rows)
     splice("compare", text)

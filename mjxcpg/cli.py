@@ -125,7 +125,8 @@ def _walk_options(
             "--backend",
             choices=backend_names(),
             default="auto" if defaults else None,
-            help="auto: native (MuJoCo C) on a CPU-only host, mjx where JAX sees a GPU",
+            help="auto: the backend `mjxcpg bench` measured faster on this host (never benched: "
+            "native on a CPU, mjx with an accelerator)",
         )
     p.add_argument(
         "--horizon",
