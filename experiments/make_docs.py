@@ -393,7 +393,7 @@ def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
     for j in spec.joints:
         if j.name:
             jid = v1.joint(j.name).id
-            j.damping = float(v1.dof_damping[v1.jnt_dofadr[jid]])
+            j.damping = np.array([v1.dof_damping[v1.jnt_dofadr[jid]], 0.0, 0.0])
             j.armature = float(v1.dof_armature[v1.jnt_dofadr[jid]])
     for a in spec.actuators:
         aid = v1.actuator(a.name).id

@@ -24,7 +24,8 @@ from jax.typing import ArrayLike
 
 from mjxcpg.constants import CPG_STARTS, JOINTS
 
-# Oscillator constants from Cristiano et al., as the report uses them (the README, "The controller and the walk").
+# Oscillator constants from Cristiano et al., as the report uses them (docs/design.md, "The
+# controller").
 # τ and τ' are the values at k_f = 1; the report scales both by k_f (eq. 4).
 TAU0 = 0.2800
 TAU0_PRIME = 0.4977

@@ -31,7 +31,7 @@ def default_walk():
 
 
 def walk_config(horizon: int | None = None, cpg_start: str | None = None):
-    """The walk settings with `horizon` control steps and the CPG's start (default: WalkConfig's)."""
+    """The walk settings: `horizon` control steps, the CPG's start (default: WalkConfig's)."""
     from mjxcpg.rollout import WalkConfig
 
     given = {"horizon": horizon, "cpg_start": cpg_start}

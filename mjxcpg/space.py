@@ -2,7 +2,7 @@
 
 Every optimizer sees [0, 1]^dim; only this module knows physical units. The ten searched
 parameters are the report's six gains and four biases; their default ranges are those of the
-public re-implementation of Cristiano et al.'s network (docs/design.md, parameter table). k_f and the
+public re-implementation of Cristiano et al.'s network (docs/design.md, search space). k_f and the
 hip-pitch feedback gain k (report eq. 5) are fixed by default and can be opened as extra
 dimensions, always appended in the order of `CONSTANTS` (kf, then k).
 """

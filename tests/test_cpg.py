@@ -48,7 +48,8 @@ def period(o: np.ndarray) -> float:
 
 @pytest.mark.parametrize("kf", [cpg.DEFAULT_KF, 0.8])
 def test_pacemaker_period_is_about_2_2_kf(kf):
-    """The pacemaker period is ≈ 2.2·k_f s (measured with an independent Euler integration), so k_f sets the walking rhythm."""
+    """The pacemaker period is ≈ 2.2·k_f s (an independent Euler integration), so k_f sets the
+    walking rhythm."""
     o = trace(cpg.default_params(kf=kf))[SETTLE:, cpg.PACEMAKER]
     assert period(o) == pytest.approx(2.2 * kf, rel=0.1)
 
