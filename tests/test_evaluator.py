@@ -145,6 +145,8 @@ def test_mjx_and_native_agree_on_falls_over_the_full_horizon(space):
     b = native(x)
     np.testing.assert_array_equal(b.fell, [False] * 4 + [True] * 4)
     np.testing.assert_array_equal(a.fell, b.fell)
+    # and at the same step: measured 109/59/99/119 (MJX) against 109/59/100/119 (native)
+    assert np.abs(a.steps - b.steps).max() <= 2, (a.steps, b.steps)
     np.testing.assert_allclose(a.reward[:4], b.reward[:4], atol=2e-3)
 
 
