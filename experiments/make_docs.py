@@ -41,6 +41,8 @@ RUNS = ROOT / "runs" / "docs"
 README = ROOT / "README.md"
 WALKERS = ROOT / "experiments" / "walkers.json"
 V1 = ROOT / "assets" / "nao" / "nao_v1.xml"
+# the 0.1 README's walker, found on the 0.1 model: its contact figures there
+V1_WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
 
 SWEEP_SEEDS = (0, 1)
 VARIANT_ALGOS = ("random", "ga", "bo", "cmaes")
@@ -303,8 +305,9 @@ def stage_fidelity(fresh: bool) -> None:
     else:
         crow[0] += ["–", "–"]
     # the 0.1 model's figures while walking, measured on its own README walker
-    v1_walker = np.array([0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211])
-    v1_walker = np.concatenate([v1_walker, [-0.2239, 0.5038]])
+    from mjxcpg.space import parse_params
+
+    v1_walker = parse_params(V1_WALKER)
     from mjxcpg.evaluator import Evaluator
 
     m1 = load_model(V1)

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from mjxcpg import constants as C
-from mjxcpg.robot import stand_ctrl, stand_qpos
+from mjxcpg.robot import stand_mjdata
 
 # A sole counts as loaded above this normal force: a tenth of NAO's weight (5.3 kg * 9.81 m/s2).
 LOADED_FZ = 5.2
@@ -113,14 +113,6 @@ def _crossing(t: np.ndarray, x: np.ndarray, level: float) -> float:
     return float(t[i - 1] + (level - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
 
 
-def _stand(m: mujoco.MjModel) -> mujoco.MjData:
-    d = mujoco.MjData(m)
-    d.qpos[:] = stand_qpos(m)
-    d.ctrl[:] = stand_ctrl(m)
-    mujoco.mj_forward(m, d)
-    return d
-
-
 def _sole_xy(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     ids = [m.site(C.LEFT_SOLE_SITE).id, m.site(C.RIGHT_SOLE_SITE).id]
     return d.site_xpos[ids, :2].copy()
@@ -133,7 +125,7 @@ def push(
     duration: float = 1.0,
 ) -> float:
     """Largest horizontal slide (m) of either sole while the standing torso is pushed."""
-    d = _stand(m)
+    d = stand_mjdata(m)
     for _ in range(int(round(settle / m.opt.timestep))):
         mujoco.mj_step(m, d)
     xy0 = _sole_xy(m, d)
@@ -208,19 +200,21 @@ def _world(d: mujoco.MjData, body: int, local: np.ndarray) -> np.ndarray:
     return d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
 
 
-def contact_stats(m: mujoco.MjModel, targets: np.ndarray) -> ContactStats:
+def contact_stats(m: mujoco.MjModel, targets: np.ndarray, cfg=None) -> ContactStats:
     """Replay a walk's CPG targets (T, 12) from the stand pose on MuJoCo C and measure its soles.
 
     The targets are those a walk sent (`Evaluator.trace(...).targets`); the replay steps exactly
     as the native backend does (same start, same control, same substeps), so it is the same walk.
+    `cfg` is the walk's `rollout.WalkConfig` (default: the default walk), for its control period.
     """
-    from mjxcpg import cpg
+    from mjxcpg import cpg, rollout
     from mjxcpg.robot import actuator_ids
 
+    cfg = cfg or rollout.WalkConfig()
     act = actuator_ids(m, cpg.CPG_JOINTS)
-    n_sub = int(round(0.01 / m.opt.timestep))
-    control_dt = n_sub * m.opt.timestep
-    d = _stand(m)
+    n_sub = rollout.substeps(m, cfg)
+    control_dt = cfg.control_dt
+    d = stand_mjdata(m)
     per_point = LOADED_FZ / 4  # a sole stands on about four points
     peak = loaded = creep_t = creep_s = cone_t = 0.0
     points = _loaded_points(m, d, per_point)

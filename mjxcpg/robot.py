@@ -61,6 +61,15 @@ def stand_ctrl(model: mujoco.MjModel) -> np.ndarray:
     return model.key(C.STAND_KEYFRAME).ctrl.copy()
 
 
+def stand_mjdata(model: mujoco.MjModel) -> mujoco.MjData:
+    """MuJoCo data at the standing keyframe, its servos holding it, forward-computed."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = stand_qpos(model)
+    d.ctrl[:] = stand_ctrl(model)
+    mujoco.mj_forward(model, d)
+    return d
+
+
 def joint_qpos_adr(model: mujoco.MjModel, joints: tuple[str, ...]) -> np.ndarray:
     """qpos addresses of the named hinges."""
     return np.array([model.jnt_qposadr[model.joint(j).id] for j in joints], dtype=np.int32)

@@ -29,7 +29,7 @@ from flax import struct
 from mujoco import mjx
 
 from mjxcpg import cpg, reward
-from mjxcpg.robot import RobotIndex, stand_ctrl, stand_qpos
+from mjxcpg.robot import RobotIndex, stand_ctrl, stand_mjdata, stand_qpos
 
 
 @dataclass(frozen=True)
@@ -185,11 +185,7 @@ def result(xy, xy0, fell, diverged, steps) -> WalkResult:
 
 def stand_data(model: mujoco.MjModel) -> mjx.Data:
     """MJX data at the stand keyframe, forward-computed."""
-    d = mujoco.MjData(model)
-    d.qpos[:] = stand_qpos(model)
-    d.ctrl[:] = stand_ctrl(model)
-    mujoco.mj_forward(model, d)
-    return mjx.put_data(model, d)
+    return mjx.put_data(model, stand_mjdata(model))
 
 
 def init(data0: mjx.Data, cfg: WalkConfig) -> WalkState:

@@ -68,6 +68,7 @@ CASES = [
     ([E, "--params", WALKER.replace("0.2211", "nan")], "BIAS2 = nan"),
     ([E, "--params", "0.1,0.2"], "got 2"),
     ([E, "--params", "a,b,c"], "a,b,c"),
+    ([E, "--params", WALKER, "--cpg-start", "kick"], "'kick'"),
     ([E, *P, "--horizon", "0"], "--horizon"),
     ([E, *P, "--horizon", "-5"], "-5"),
     ([E, *P, "--horizon", "abc"], "'abc'"),

@@ -11,20 +11,12 @@ import pytest
 from mujoco import mjx
 
 from mjxcpg import constants as C
-from mjxcpg.robot import ModelError, load_model, stand_ctrl, stand_qpos
-
-
-def _stand(model):
-    d = mujoco.MjData(model)
-    d.qpos[:] = stand_qpos(model)
-    d.ctrl[:] = stand_ctrl(model)
-    mujoco.mj_forward(model, d)
-    return d
+from mjxcpg.robot import ModelError, load_model, stand_mjdata
 
 
 def test_loads_in_mjx_and_steps_without_nan(model):
     mx = mjx.put_model(model)
-    d = mjx.put_data(model, _stand(model))
+    d = mjx.put_data(model, stand_mjdata(model))
     step = jax.jit(mjx.step)
     for _ in range(5):
         d = step(mx, d)
@@ -84,7 +76,7 @@ def test_hip_yaw_pitch_follower_carries_no_motor(model):
 
 def test_hip_yaw_pitch_joints_are_coupled(model):
     """RHipYawPitch follows LHipYawPitch (one motor on NAO): driving L moves R equally."""
-    d = _stand(model)
+    d = stand_mjdata(model)
     d.ctrl[model.actuator("LHipYawPitch").id] = -0.3
     for _ in range(400):
         mujoco.mj_step(model, d)
@@ -116,7 +108,7 @@ def test_only_soles_touch_the_floor(model):
 
 def test_stands_for_six_seconds(model):
     """Held at the stand keyframe by its own servos, NAO neither sinks nor slides."""
-    d = _stand(model)
+    d = stand_mjdata(model)
     z0 = d.qpos[2]
     feet0 = d.site_xpos[[model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id]]
     for _ in range(int(6.0 / model.opt.timestep)):
@@ -131,7 +123,7 @@ MJX_C_QPOS_TOL = 1e-4
 
 
 def test_mjx_matches_mujoco_c_while_standing(model):
-    d = _stand(model)
+    d = stand_mjdata(model)
     mx = mjx.put_model(model)
     dx = mjx.put_data(model, d)
     step = jax.jit(mjx.step)
