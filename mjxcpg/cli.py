@@ -339,16 +339,24 @@ def cmd_search(args) -> int:
 
 
 def _print_shown(shown) -> None:
-    from mjxcpg.compare import format_table
+    from mjxcpg.compare import format_table, format_tests
 
     for d in shown.damaged:
         _say(f"left out damaged run {d}")
+    for m in shown.missing:
+        _say(f"not finished: {m}")
     print(format_table(shown.rows, shown.cfg))
+    tests = format_tests(shown.tests, shown.cfg)
+    if tests:
+        print()
+        print(tests)
     print("wrote " + ", ".join(str(p) for p in shown.paths))
 
 
 def cmd_compare(args) -> int:
-    from mjxcpg.compare import CompareConfig, check, run_compare
+    from mjxcpg.compare import CompareConfig, Shard, check, run_compare
+
+    shard = Shard.parse(args.shard) if args.shard is not None else Shard()
 
     base = CompareConfig.from_toml(args.config) if args.config else CompareConfig()
     over = {
@@ -365,9 +373,9 @@ def cmd_compare(args) -> int:
         if v is not None
     }
     cfg = CompareConfig(**{**base.to_dict(), **over})
-    check(cfg, args.out, args.resume)
+    check(cfg, args.out, args.resume, shard)
     try:
-        shown = run_compare(cfg, args.out, resume=args.resume)
+        shown = run_compare(cfg, args.out, resume=args.resume, shard=shard)
     except KeyboardInterrupt:
         _say(
             f"\ninterrupted: every finished batch is in {args.out}; "
@@ -381,7 +389,7 @@ def cmd_compare(args) -> int:
 def cmd_show(args) -> int:
     from mjxcpg.compare import show
 
-    _print_shown(show(args.dir, skip_damaged=args.skip_damaged))
+    _print_shown(show(args.dir, skip_damaged=args.skip_damaged, out=args.out))
     return EXIT_OK
 
 
@@ -505,10 +513,21 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
     c.add_argument("--out", type=Path, default=Path("runs/compare"))
     c.add_argument("--resume", action="store_true", help="continue an interrupted comparison")
+    c.add_argument(
+        "--shard",
+        metavar="K/N",
+        help="run only shard K of N of the (algorithm, seed) runs (an array job's task); "
+        "`mjxcpg show` merges the shards",
+    )
     c.set_defaults(func=cmd_compare)
 
-    w = sub.add_parser("show", help="reprint the table and redraw the figure of a comparison")
-    w.add_argument("dir", type=Path)
+    w = sub.add_parser(
+        "show", help="reprint the tables and redraw the figure of a comparison (merging shards)"
+    )
+    w.add_argument("dir", type=Path, nargs="+", help="comparison directories (shards of one)")
+    w.add_argument(
+        "--out", type=Path, help="where the merged tables and figure go (default: the first DIR)"
+    )
     w.add_argument("--skip-damaged", action="store_true", help="leave damaged runs out, named")
     w.set_defaults(func=cmd_show)
 

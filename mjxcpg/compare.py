@@ -5,11 +5,23 @@
 
 - `config.json`: the resolved settings (every figure traces back to them);
 - `counts.csv`: per algorithm, checkpoint (300, 600, 900, 1200 evaluations) and line, the count
-  for every seed and their mean, standard deviation, min and max;
+  for every seed and their median, quartiles, mean, standard deviation, min and max
+  (`stats.summary`);
+- `rank_tests.csv`: at the full budget, for every line and every ordered pair of algorithms
+  (A, B), the one-sided Mann-Whitney U test of "A finds more qualified sets than B" over seeds,
+  its p-value, Holm's adjusted p-value and the effect size P(a seed of A beats one of B)
+  (`stats.pairwise`);
 - `counts.png` / `counts.svg`: the report's figure, cumulative counts against evaluations, one
-  panel per line, one curve per algorithm (mean over seeds, band = min..max).
+  panel per line, one curve per algorithm (median over seeds, band = interquartile range).
 
-`mjxcpg show DIR` rebuilds the table and figure from what is on disk, computing nothing new.
+Many machines. `--shard K/N` runs only shard K of N of the (algorithm, seed) runs (`shard_runs`:
+a fixed, balanced assignment that depends only on the settings), into the same layout: N
+processes given the same settings and the same directory (a shared file system) or each its
+own directory fill one comparison between them. `mjxcpg show DIR [DIR ...]` reads one
+comparison from one or several directories, refusing directories of different settings and a
+run found twice with different results, and writes the merged table and figure.
+
+`mjxcpg show` rebuilds the tables and figure from what is on disk, computing nothing new.
 Settings can come from a TOML file (`experiments/report.toml`); command-line options override it.
 """
 
@@ -18,9 +30,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import sys
 import time
 import tomllib
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -159,15 +173,83 @@ def load_config(out: str | Path) -> CompareConfig:
         raise RunError(f"{path} is damaged: {err}") from None
 
 
-def check(cfg: CompareConfig, out: Path, resume: bool = False) -> dict:
+@dataclass(frozen=True)
+class Shard:
+    """Shard `k` of `n` (1 <= k <= n) of a comparison's runs; `Shard(1, 1)` is all of them."""
+
+    k: int = 1
+    n: int = 1
+
+    def __post_init__(self):
+        for name in ("k", "n"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise UsageError(f"shard {name} must be an int, got {v!r}")
+        if not 1 <= self.k <= self.n:
+            raise UsageError(f"shard K/N needs 1 <= K <= N, got {self.k}/{self.n}")
+
+    @classmethod
+    def parse(cls, text: str) -> Shard:
+        """`"K/N"` as given on the command line, e.g. `--shard 2/8`."""
+        parts = str(text).split("/")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise UsageError(f"--shard must be K/N with whole numbers, e.g. 2/8; got {text!r}")
+        return cls(int(parts[0]), int(parts[1]))
+
+    @property
+    def whole(self) -> bool:
+        return self.n == 1
+
+    def __str__(self) -> str:
+        return f"{self.k}/{self.n}"
+
+
+def all_runs(cfg: CompareConfig) -> list[tuple[str, int]]:
+    """Every (algorithm, seed) run of the comparison, seed by seed, in the order they are run."""
+    return [(algo, seed) for seed in range(cfg.seeds) for algo in cfg.algos]
+
+
+def shard_runs(cfg: CompareConfig, shard: Shard) -> list[tuple[str, int]]:
+    """The runs shard `shard` makes: (algorithm i, seed s) belongs to shard (i + s) mod N + 1.
+
+    The diagonal assignment spreads every algorithm over the shards (a shard per algorithm
+    would leave the fast ones idle while BO's shard runs), and depends only on the settings,
+    so any process computes the same split without talking to the others.
+    """
+    return [
+        (algo, seed)
+        for algo, seed in all_runs(cfg)
+        if (cfg.algos.index(algo) + seed) % shard.n == shard.k - 1
+    ]
+
+
+def _config_matches(cfg: CompareConfig, out: Path) -> None:
+    saved = load_config(out).to_dict()
+    given = cfg.to_dict()
+    if saved != given:
+        diff = [
+            f"{k}: saved {saved.get(k)!r}, given {given.get(k)!r}"
+            for k in sorted(given)
+            if saved.get(k) != given.get(k)
+        ]
+        raise RunError(
+            f"cannot use {out}, it holds a comparison of other settings: " + "; ".join(diff)
+        )
+
+
+def check(cfg: CompareConfig, out: Path, resume: bool = False, shard: Shard | None = None) -> dict:
     """Everything checked before a walk: algorithms and options, budgets, out, resume, model.
 
-    Returns the built algorithms by name (dimension of the default space).
+    A shard may join a directory that holds the same comparison (other shards' runs), but its
+    own runs must be new unless `resume`. Returns the built algorithms by name (dimension of
+    the default space).
     """
     from mjxcpg.checks import algorithm, budget_fits, new_dir
+    from mjxcpg.history import History
     from mjxcpg.objective import check_model
     from mjxcpg.space import SearchSpace
 
+    shard = shard or Shard()
     dim = SearchSpace.default().dim
     algs = {}
     for name in cfg.algos:
@@ -175,24 +257,18 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False) -> dict:
         budget_fits(algs[name], cfg.budget)
     out = Path(out)
     has_content = out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir())
-    if resume and has_content:
-        saved = load_config(out).to_dict()
-        given = cfg.to_dict()
-        if saved != given:
-            diff = [
-                f"{k}: saved {saved.get(k)!r}, given {given.get(k)!r}"
-                for k in sorted(given)
-                if saved.get(k) != given.get(k)
-            ]
-            raise RunError(
-                f"cannot resume {out}, it was run with other settings: " + "; ".join(diff)
-            )
-        from mjxcpg.history import History
-
-        for algo in cfg.algos:  # a damaged or edited run is refused before any walk
-            for seed in range(cfg.seeds):
-                if (run_dir(out, algo, seed) / "meta.json").exists():
-                    History.load(run_dir(out, algo, seed))
+    if has_content and (resume or not shard.whole):
+        _config_matches(cfg, out)
+        for algo, seed in shard_runs(cfg, shard):
+            path = run_dir(out, algo, seed)
+            if not (path / "meta.json").exists():
+                continue
+            if not resume:
+                raise RunError(
+                    f"{path} exists: shard {shard} has run here before; pass --resume to carry "
+                    "it on (runs are never overwritten)"
+                )
+            History.load(path)  # a damaged or edited run is refused before any walk
     else:
         new_dir(out, "comparison directory")
     check_model(cfg.model)
@@ -201,53 +277,85 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False) -> dict:
 
 @dataclass
 class Shown:
-    """A comparison's table as read from disk, the files written, and the runs left out."""
+    """A comparison's tables as read from disk, the files written, and the runs left out."""
 
     cfg: CompareConfig
     rows: list[dict]
+    tests: list[dict]
     paths: list[Path]
     damaged: list[str]
+    missing: list[str] = field(default_factory=list)  # "algo seed s" not (or not fully) run
+    wall_s: dict[str, float] = field(default_factory=dict)  # timing file -> wall seconds
+
+
+def timing_file(shard: Shard) -> str:
+    return "timing.json" if shard.whole else f"timing_shard_{shard.k}_of_{shard.n}.json"
+
+
+def _write_config(cfg: CompareConfig, out: Path) -> None:
+    """config.json, written whole (shards sharing a directory may race to write the same text)."""
+    path = out / CONFIG_FILE
+    if path.exists():
+        _config_matches(cfg, out)
+        return
+    tmp = out / f".{CONFIG_FILE}.{os.getpid()}"
+    tmp.write_text(json.dumps(cfg.to_dict(), indent=2))
+    os.replace(tmp, path)
 
 
 def run_compare(
-    cfg: CompareConfig, out: Path, resume: bool = False, evaluator=None, progress: bool = True
+    cfg: CompareConfig,
+    out: Path,
+    resume: bool = False,
+    evaluator=None,
+    progress: bool = True,
+    shard: Shard | None = None,
 ) -> Shown:
-    """Run the comparison into `out`, then tabulate it (`show`); raises on any bad setting.
+    """Run the comparison (or shard `shard` of it) into `out`, then tabulate what is there.
 
     Ctrl-C (KeyboardInterrupt) propagates: every finished batch is on disk, and the same
-    call with resume=True carries on.
+    call with resume=True carries on. An unsharded comparison holds the directory's lock
+    throughout; a shard holds it only while it writes config.json (its runs lock themselves),
+    so shards sharing a directory run side by side.
     """
     from mjxcpg import algorithms
     from mjxcpg.objective import make_evaluator, make_objective
     from mjxcpg.search import run_search
 
+    shard = shard or Shard()
     out = Path(out)
-    algs = check(cfg, out, resume)
+    algs = check(cfg, out, resume, shard)
+    runs = shard_runs(cfg, shard)
     if evaluator is None:
         evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model, cpg_start=cfg.cpg_start)
     objective = make_objective(evaluator)
     out.mkdir(parents=True, exist_ok=True)
-    with DirLock(out):
-        (out / CONFIG_FILE).write_text(json.dumps(cfg.to_dict(), indent=2))
-        meter = _Progress([a for _ in range(cfg.seeds) for a in cfg.algos], cfg.budget)
-        for seed in range(cfg.seeds):
-            for algo in cfg.algos:
-                path = run_dir(out, algo, seed)
-                meter.start_run(seed)
-                run_search(
-                    algorithms.make(algo, algs[algo].dim, **cfg.options.get(algo, {})),
-                    objective,
-                    cfg.budget,
-                    seed,
-                    path,
-                    resume=resume and path.exists(),
-                    progress=meter if progress else None,
-                )
-                if progress:
-                    print(file=sys.stderr)
-        wall = meter.elapsed()
-        (out / "timing.json").write_text(json.dumps({"wall_s": wall}, indent=2))
-    return show(out)
+    lock = DirLock(out)
+    lock.acquire()
+    try:
+        _write_config(cfg, out)
+        if not shard.whole:
+            lock.release()
+        meter = _Progress([a for a, _ in runs], cfg.budget)
+        for algo, seed in runs:
+            path = run_dir(out, algo, seed)
+            meter.start_run(seed)
+            run_search(
+                algorithms.make(algo, algs[algo].dim, **cfg.options.get(algo, {})),
+                objective,
+                cfg.budget,
+                seed,
+                path,
+                resume=resume and path.exists(),
+                progress=meter if progress else None,
+            )
+            if progress:
+                print(file=sys.stderr)
+        timing = {"wall_s": meter.elapsed(), "shard": str(shard), "runs": len(runs)}
+        (out / timing_file(shard)).write_text(json.dumps(timing, indent=2))
+    finally:
+        lock.release()
+    return show([out])
 
 
 class _Progress:
@@ -302,92 +410,167 @@ class _Progress:
         )
 
 
-def load_rewards(
-    out: Path, cfg: CompareConfig, skip_damaged: bool = False
-) -> tuple[dict[str, list[np.ndarray]], list[str]]:
-    """Every finished run's rewards per algorithm, and the damaged runs left out.
-
-    A damaged run (unreadable, edited, from other settings) raises HistoryError naming it,
-    unless `skip_damaged`, when it is left out and named in the second return value.
-    """
+def _load_run(path: Path, algo: str, seed: int):
     from mjxcpg.history import History
 
+    h = History.load(path)
+    if (h.meta.get("algorithm"), h.meta.get("seed")) != (algo, seed):
+        raise HistoryError(
+            f"{path} holds {h.meta.get('algorithm')} seed {h.meta.get('seed')}, "
+            f"not {algo} seed {seed}"
+        )
+    return h
+
+
+def load_rewards(
+    out: Path | Sequence[Path], cfg: CompareConfig, skip_damaged: bool = False
+) -> tuple[dict[str, list[np.ndarray]], list[str]]:
+    """Every run's rewards per algorithm (seed order), from one or several directories.
+
+    A run may sit in any of the directories (shards); found in two, the two must hold the same
+    evaluations, else RunError naming both. A damaged run (unreadable, edited, from other
+    settings) raises HistoryError naming it, unless `skip_damaged`, when it is left out and
+    named in the second return value.
+    """
+    dirs = [Path(out)] if isinstance(out, str | os.PathLike) else [Path(d) for d in out]
     rewards: dict[str, list[np.ndarray]] = {}
     damaged: list[str] = []
-    for algo in cfg.algos:
-        for seed in range(cfg.seeds):
-            path = run_dir(out, algo, seed)
+    for algo, seed in sorted(all_runs(cfg), key=lambda r: (cfg.algos.index(r[0]), r[1])):
+        found = []
+        for d in dirs:
+            path = run_dir(d, algo, seed)
             if not path.exists():
                 continue
             try:
-                h = History.load(path)
-                if (h.meta.get("algorithm"), h.meta.get("seed")) != (algo, seed):
-                    raise HistoryError(
-                        f"{path} holds {h.meta.get('algorithm')} seed "
-                        f"{h.meta.get('seed')}, not {algo} seed {seed}"
-                    )
+                found.append((path, _load_run(path, algo, seed)))
             except HistoryError as err:
                 if not skip_damaged:
                     raise HistoryError(
                         f"damaged run {path}: {err} (--skip-damaged leaves it out)"
                     ) from None
                 damaged.append(f"{path}: {err}")
-                continue
-            rewards.setdefault(algo, []).append(h.reward)
+        if not found:
+            continue
+        (p0, h0), *others = found
+        for p1, h1 in others:
+            if not np.array_equal(h0.reward, h1.reward) or not np.array_equal(
+                h0["params"], h1["params"]
+            ):
+                raise RunError(
+                    f"{algo} seed {seed} is in {p0} and {p1} with different evaluations; "
+                    "merge only shards of one comparison"
+                )
+        longest = max(found, key=lambda f: f[1].n)[1]
+        rewards.setdefault(algo, []).append(longest.reward)
     return rewards, damaged
 
 
+def _counts_at(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, cp: int, line: float):
+    """Per algorithm, the count >= `line` within the first `cp` evaluations of each seed that
+    has made them."""
+    return {
+        algo: [int(np.sum(r[:cp] >= line)) for r in runs if len(r) >= cp]
+        for algo, runs in rewards.items()
+    }
+
+
 def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
-    """Rows of counts at each checkpoint and line, per algorithm, over seeds."""
+    """Rows of counts at each checkpoint and line, per algorithm, summarised over seeds."""
+    from mjxcpg.stats import summary
+
     rows = []
-    for algo, runs in rewards.items():
-        curves = [counts_at_lines(r, cfg.lines) for r in runs]
-        for cp in cfg.checkpoints:
-            for line in cfg.lines:
-                vals = [int(c[line][cp - 1]) for c in curves if len(c[line]) >= cp]
-                if not vals:
-                    continue
-                rows.append(
-                    {
-                        "algorithm": algo,
-                        "evaluations": cp,
-                        "line": line,
-                        "seeds": len(vals),
-                        "mean": float(np.mean(vals)),
-                        "std": float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0,
-                        "min": min(vals),
-                        "max": max(vals),
-                        "per_seed": " ".join(map(str, vals)),
-                    }
-                )
+    for cp in cfg.checkpoints:
+        for line in cfg.lines:
+            for algo, vals in _counts_at(rewards, cfg, cp, line).items():
+                if vals:
+                    rows.append(
+                        {
+                            "algorithm": algo,
+                            "evaluations": cp,
+                            "line": line,
+                            "seeds": len(vals),
+                            **summary(vals),
+                            "per_seed": " ".join(map(str, vals)),
+                        }
+                    )
+    rows.sort(key=lambda r: (cfg.algos.index(r["algorithm"]), r["evaluations"]))
     return rows
 
 
+def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
+    """At the full budget, per line, every ordered pair's one-sided Mann-Whitney U test.
+
+    Only algorithms with at least two finished seeds are tested (one seed is no sample).
+    """
+    from mjxcpg.stats import pairwise
+
+    rows = []
+    for line in cfg.lines:
+        counts = {
+            a: v for a, v in _counts_at(rewards, cfg, cfg.budget, line).items() if len(v) >= 2
+        }
+        for r in pairwise(counts):
+            rows.append({"line": line, "evaluations": cfg.budget, **r})
+    return rows
+
+
+def _cell(r: dict | None) -> str:
+    if r is None:
+        return f"{'-':>22s}"
+    if r["seeds"] > 1:
+        return f"{r['median']:>9.1f} [{r['q25']:.1f}, {r['q75']:.1f}]".ljust(22)
+    return f"{r['median']:>22.0f}"
+
+
 def format_table(rows: list[dict], cfg: CompareConfig) -> str:
-    """The counts as a text table: one row per algorithm and checkpoint, one column per line."""
-    head = f"{'algorithm':10s} {'evals':>5s}  " + "  ".join(
+    """The counts as a text table: one row per algorithm and checkpoint, one column per line.
+
+    Over several seeds a cell is the median [25th, 75th percentile] of the count.
+    """
+    head = f"{'algorithm':12s} {'evals':>5s} {'seeds':>5s}  " + "  ".join(
         f"{line_label(x):>22s}" for x in cfg.lines
     )
     text = [head, "-" * len(head)]
     key = {(r["algorithm"], r["evaluations"], r["line"]): r for r in rows}
     for algo in cfg.algos:
         for cp in cfg.checkpoints:
-            cells = []
-            for line in cfg.lines:
-                r = key.get((algo, cp, line))
-                if r is None:
-                    cells.append(f"{'-':>22s}")
-                elif r["seeds"] > 1:
-                    cells.append(f"{r['mean']:>13.1f} ± {r['std']:<6.1f}")
-                else:
-                    cells.append(f"{r['mean']:>22.0f}")
-            if any(c.strip() != "-" for c in cells):
-                text.append(f"{algo:10s} {cp:5d}  " + "  ".join(cells))
+            found = [key.get((algo, cp, line)) for line in cfg.lines]
+            if any(found):
+                seeds = max(r["seeds"] for r in found if r)
+                cells = "  ".join(_cell(r) for r in found)
+                text.append(f"{algo:12s} {cp:5d} {seeds:5d}  {cells}")
+    if any(r["seeds"] > 1 for r in rows):
+        text.append("cells: median [25th, 75th percentile] over seeds")
+    return "\n".join(text)
+
+
+def format_tests(tests: list[dict], cfg: CompareConfig) -> str:
+    """The rank tests as one matrix per line: row A, column B, p of "A finds more than B"."""
+    if not tests:
+        return ""
+    text = [
+        f"one-sided Mann-Whitney U at {cfg.budget} evaluations, p-value of "
+        '"row finds more than column" (Holm-adjusted per line in rank_tests.csv)'
+    ]
+    for line in cfg.lines:
+        rows = [t for t in tests if t["line"] == line]
+        names = [a for a in cfg.algos if any(t["a"] == a for t in rows)]
+        if not names:
+            continue
+        p = {(t["a"], t["b"]): t["p"] for t in rows}
+        text.append(f"{line_label(line)}:")
+        text.append(f"  {'':12s}" + "".join(f"{b:>13s}" for b in names))
+        for a in names:
+            cells = "".join(f"{'-':>13s}" if a == b else f"{p[(a, b)]:>13.2g}" for b in names)
+            text.append(f"  {a:12s}{cells}")
     return "\n".join(text)
 
 
 def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) -> list[Path]:
-    """The report's figure: cumulative counts vs evaluations, a panel per line."""
+    """The report's figure: cumulative counts vs evaluations, a panel per line.
+
+    One curve per algorithm, the median over seeds; the band is the interquartile range.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -399,12 +582,13 @@ def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) ->
             n = min(len(r) for r in runs)
             c = np.stack([counts_at_lines(r[:n], [line])[line] for r in runs])
             x = np.arange(1, n + 1)
-            (h,) = ax.plot(x, c.mean(axis=0), label=f"{algo} ({len(runs)} seeds)")
+            q25, median, q75 = np.percentile(c, [25, 50, 75], axis=0)
+            (h,) = ax.plot(x, median, label=f"{algo} ({len(runs)} seeds)")
             if len(runs) > 1:
-                ax.fill_between(x, c.min(axis=0), c.max(axis=0), color=h.get_color(), alpha=0.2)
+                ax.fill_between(x, q25, q75, color=h.get_color(), alpha=0.2)
         ax.set_title(line_label(line))
         ax.set_xlabel("evaluations")
-        ax.set_ylabel("cumulative count")
+        ax.set_ylabel("cumulative count (median, IQR)")
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.tight_layout()
@@ -415,17 +599,54 @@ def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) ->
     return paths
 
 
-def show(out: Path, skip_damaged: bool = False) -> Shown:
-    """Rebuild the table (counts.csv) and the figure from a comparison on disk."""
-    out = Path(out)
-    cfg = load_config(out)
-    rewards, damaged = load_rewards(out, cfg, skip_damaged)
+def _write_csv(path: Path, rows: list[dict]) -> Path:
+    with open(path, "w", newline="") as f:
+        if rows:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    return path
+
+
+def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | None = None) -> Shown:
+    """Rebuild the tables and the figure of one comparison from one or several directories.
+
+    Several directories (shards of one comparison) must hold the same settings; the merged
+    counts.csv, rank_tests.csv and figure go to `out` (default: the first directory).
+    """
+    dirs = [Path(dirs)] if isinstance(dirs, str | os.PathLike) else [Path(d) for d in dirs]
+    if not dirs:
+        raise UsageError("show needs at least one comparison directory")
+    cfg = load_config(dirs[0])
+    for d in dirs[1:]:
+        try:
+            _config_matches(cfg, d)
+        except RunError as err:
+            raise RunError(f"cannot merge {d} with {dirs[0]}: {err}") from None
+    out = Path(out) if out is not None else dirs[0]
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a directory")
+    rewards, damaged = load_rewards(dirs, cfg, skip_damaged)
     if not rewards:
-        raise RunError(f"{out} holds no finished runs yet")
+        raise RunError(f"{', '.join(map(str, dirs))} hold(s) no finished runs yet")
     rows = count_table(rewards, cfg)
-    with open(out / "counts.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    paths = [out / "counts.csv", *plot(rewards, cfg, out)]
-    return Shown(cfg=cfg, rows=rows, paths=paths, damaged=damaged)
+    tests = rank_tests(rewards, cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [_write_csv(out / "counts.csv", rows)]
+    if tests:
+        paths.append(_write_csv(out / "rank_tests.csv", tests))
+    paths += plot(rewards, cfg, out)
+    n_done = {a: sum(1 for r in runs if len(r) >= cfg.budget) for a, runs in rewards.items()}
+    missing = [
+        f"{algo}: {cfg.seeds - n_done.get(algo, 0)} of {cfg.seeds} seeds unfinished"
+        for algo in cfg.algos
+        if n_done.get(algo, 0) < cfg.seeds
+    ]
+    wall = {}
+    for d in dirs:
+        for t in sorted(d.glob("timing*.json")):
+            try:
+                wall[str(t)] = float(json.loads(t.read_text())["wall_s"])
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+    return Shown(cfg, rows, tests, paths, damaged, missing, wall)

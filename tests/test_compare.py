@@ -6,7 +6,16 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.compare import CompareConfig, format_table, load_rewards, run_compare, show
+from mjxcpg.compare import (
+    CompareConfig,
+    Shard,
+    format_table,
+    format_tests,
+    load_rewards,
+    run_compare,
+    shard_runs,
+    show,
+)
 from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.rollout import WalkConfig
@@ -38,8 +47,9 @@ class Interrupting:
 def test_compare_writes_every_output(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
     shown = run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
-    assert {p.name for p in shown.paths} == {"counts.csv", "counts.png", "counts.svg"}
-    for name in ("config.json", "counts.csv", "counts.png", "counts.svg", "timing.json"):
+    names = {"counts.csv", "rank_tests.csv", "counts.png", "counts.svg"}
+    assert {p.name for p in shown.paths} == names
+    for name in ("config.json", "timing.json", *names):
         assert (out / name).exists(), name
     for algo in CFG["algos"]:
         for seed in range(CFG["seeds"]):
@@ -163,3 +173,110 @@ def test_a_comparison_another_process_writes_is_refused(tmp_path, evaluator):
     run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
     with DirLock(out), pytest.raises(RunLocked, match="being written by pid"):
         run_compare(CompareConfig(**CFG), out, resume=True, evaluator=evaluator)
+
+
+# ------------------------------------------------------------------ statistics and shards
+def test_the_table_gives_median_and_quartiles_and_the_rank_tests_cover_every_pair(
+    tmp_path, evaluator
+):
+    shown = run_compare(CompareConfig(**CFG), tmp_path / "cmp", evaluator=evaluator, progress=False)
+    row = next(r for r in shown.rows if r["algorithm"] == "ga" and r["line"] == -0.1)
+    vals = [int(v) for v in row["per_seed"].split()]
+    assert row["median"] == np.median(vals)
+    assert (row["q25"], row["q75"]) == tuple(np.percentile(vals, [25, 75]))
+    pairs = {(t["a"], t["b"], t["line"]) for t in shown.tests}
+    assert pairs == {
+        (a, b, x) for a, b in [("random", "ga"), ("ga", "random")] for x in (-0.1, 0.07, 0.1)
+    }
+    assert all(0.0 <= t["p"] <= t["p_holm"] <= 1.0 for t in shown.tests)
+    text = format_tests(shown.tests, shown.cfg)
+    assert "Mann-Whitney" in text and text.count("random") >= 3
+    assert list(csv.DictReader(open(tmp_path / "cmp" / "rank_tests.csv")))[0]["method"]
+
+
+def test_shards_cover_every_run_once_and_spread_each_algorithm():
+    cfg = CompareConfig(algos=("random", "ga", "bo"), seeds=10, budget=1200)
+    shards = [shard_runs(cfg, Shard(k, 3)) for k in (1, 2, 3)]
+    every = [r for s in shards for r in s]
+    assert sorted(every) == sorted((a, s) for a in cfg.algos for s in range(10))
+    for s in shards:  # three algorithms on three shards: each shard gets some of each
+        assert {a for a, _ in s} == set(cfg.algos)
+        assert 9 <= len(s) <= 11
+    assert shard_runs(cfg, Shard()) == [(a, s) for s in range(10) for a in cfg.algos]
+
+
+@pytest.mark.parametrize("text", ["0/2", "3/2", "1", "a/b", "1/2/3", "-1/2", "1/0"])
+def test_a_bad_shard_is_named(text):
+    with pytest.raises(UsageError, match="K/N|shard"):
+        Shard.parse(text)
+
+
+def test_two_shards_merged_equal_one_unsharded_comparison_bit_for_bit(tmp_path, evaluator):
+    cfg = CompareConfig(**CFG)
+    whole = run_compare(cfg, tmp_path / "whole", evaluator=evaluator, progress=False)
+    # shard 1 into its own directory; shard 2 into another: merged by `show`
+    run_compare(cfg, tmp_path / "s1", evaluator=evaluator, progress=False, shard=Shard(1, 2))
+    run_compare(cfg, tmp_path / "s2", evaluator=evaluator, progress=False, shard=Shard(2, 2))
+    merged = show([tmp_path / "s1", tmp_path / "s2"], out=tmp_path / "merged")
+    assert merged.missing == []
+    a, _ = load_rewards(tmp_path / "whole", cfg)
+    b, _ = load_rewards([tmp_path / "s1", tmp_path / "s2"], cfg)
+    for algo in CFG["algos"]:
+        assert len(a[algo]) == len(b[algo]) == CFG["seeds"]
+        for ra, rb in zip(a[algo], b[algo], strict=True):
+            np.testing.assert_array_equal(ra, rb)
+    assert merged.rows == whole.rows and merged.tests == whole.tests
+    assert (tmp_path / "merged" / "counts.csv").read_text() == (
+        tmp_path / "whole" / "counts.csv"
+    ).read_text()
+    # both shards into one shared directory fill the same comparison
+    shared = tmp_path / "shared"
+    for k in (1, 2):
+        run_compare(cfg, shared, evaluator=evaluator, progress=False, shard=Shard(k, 2))
+    assert show(shared).rows == whole.rows
+    assert {p.name for p in shared.glob("timing*.json")} == {
+        "timing_shard_1_of_2.json",
+        "timing_shard_2_of_2.json",
+    }
+
+
+def test_one_shard_alone_reports_what_is_missing(tmp_path, evaluator):
+    cfg = CompareConfig(**CFG)
+    shown = run_compare(
+        cfg, tmp_path / "s1", evaluator=evaluator, progress=False, shard=Shard(1, 2)
+    )
+    assert shown.missing and all("1 of 2 seeds unfinished" in m for m in shown.missing)
+
+
+def test_a_shard_is_refused_in_a_comparison_of_other_settings_or_run_twice(tmp_path, evaluator):
+    cfg = CompareConfig(**CFG)
+    out = tmp_path / "shared"
+    run_compare(cfg, out, evaluator=evaluator, progress=False, shard=Shard(1, 2))
+    other = CompareConfig(**{**CFG, "budget": 90})
+    with pytest.raises(RunError, match="budget: saved 60, given 90"):
+        run_compare(other, out, evaluator=evaluator, progress=False, shard=Shard(2, 2))
+    with pytest.raises(RunError, match="shard 1/2 has run here before; pass --resume"):
+        run_compare(cfg, out, evaluator=evaluator, progress=False, shard=Shard(1, 2))
+    run_compare(cfg, out, resume=True, evaluator=evaluator, progress=False, shard=Shard(1, 2))
+
+
+def test_show_refuses_to_merge_comparisons_of_different_settings(tmp_path, evaluator):
+    cfg = CompareConfig(**CFG)
+    run_compare(cfg, tmp_path / "a", evaluator=evaluator, progress=False, shard=Shard(1, 2))
+    other = CompareConfig(**{**CFG, "seeds": 3})
+    run_compare(other, tmp_path / "b", evaluator=evaluator, progress=False, shard=Shard(2, 2))
+    with pytest.raises(RunError, match="cannot merge .*b.* seeds: saved 2, given 3|seeds"):
+        show([tmp_path / "a", tmp_path / "b"])
+
+
+def test_show_refuses_a_run_found_twice_with_different_results(tmp_path, evaluator):
+    import shutil
+
+    cfg = CompareConfig(**CFG)
+    run_compare(cfg, tmp_path / "a", evaluator=evaluator, progress=False)
+    run_compare(cfg, tmp_path / "b", evaluator=evaluator, progress=False)
+    show([tmp_path / "a", tmp_path / "b"], out=tmp_path / "m")  # identical runs merge
+    shutil.rmtree(tmp_path / "b" / "random" / "seed_0")
+    shutil.copytree(tmp_path / "a" / "random" / "seed_1", tmp_path / "b" / "random" / "seed_0")
+    with pytest.raises(HistoryError, match="random seed 1, not random seed 0"):
+        show([tmp_path / "a", tmp_path / "b"], out=tmp_path / "m")
