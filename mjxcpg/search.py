@@ -29,7 +29,10 @@ are checked to be bit-identical to the recorded ones (which also catches a chang
 option or seed) and the recorded rewards are told instead of calling the objective; then the
 run continues live. An interrupted run therefore ends exactly as an uninterrupted one. The cost
 is re-running the algorithm's own computation for the recorded batches (for BO, one GP fit and
-proposal per batch), which is small next to the simulations.
+proposal per batch), which is small next to the simulations. A finished run (all `budget`
+evaluations on disk) is not replayed: its meta and context are checked against the given ones
+and its batches' checksums on load, and it is returned as it is (a resumed comparison skips its
+finished runs at no cost).
 """
 
 from __future__ import annotations
@@ -179,6 +182,8 @@ def run_search(
     out_dir.mkdir(parents=True, exist_ok=True)
     with DirLock(out_dir):
         history = _open_history(out_dir, meta, resume)
+        if history.n == budget:  # finished: meta and context checked, nothing to replay
+            return history
         return _loop(algorithm, objective, budget, seed, history, progress)
 
 

@@ -295,3 +295,17 @@ def test_a_seed_that_does_not_fit_is_refused_before_anything_is_written(tmp_path
     with pytest.raises(ValueError, match="seed must be an integer in"):
         run_search(make("random", D), walker, 10, seed, tmp_path / "run")
     assert not (tmp_path / "run").exists()
+
+
+def test_a_finished_run_resumes_without_a_walk_and_still_checks_its_settings(tmp_path):
+    run_search(make("random", 10, batch_size=20), walker, 60, 0, tmp_path)
+    calls = []
+
+    def counting(U):
+        calls.append(len(U))
+        return walker(U)
+
+    h = run_search(make("random", 10, batch_size=20), counting, 60, 0, tmp_path, resume=True)
+    assert h.n == 60 and calls == []
+    with pytest.raises(ResumeMismatch, match="seed"):
+        run_search(make("random", 10, batch_size=20), counting, 60, 1, tmp_path, resume=True)
