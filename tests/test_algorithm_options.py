@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from mjxcpg.algorithms import ALGORITHMS, OptionError, make
+from mjxcpg.algorithms import ALGORITHMS, OptionError, make, peers
 
 # (algorithm, options, the option the message names, the value text it shows)
 BAD = [
@@ -37,11 +37,23 @@ BAD = [
     ("bo", {"refit_growth": -1}, "refit_growth", "-1"),
     ("bo", {"line": None}, "line", "None"),
     ("bo-level", {"beta": -1.96}, "beta", "-1.96"),
+    ("optuna-tpe", {"batch_size": 0}, "batch_size", "0"),
+    ("optuna-tpe", {"batch_size": 8.0}, "batch_size", "8.0"),
+    ("optuna-cmaes", {"population_size": 1}, "population_size", "1"),
+    ("optuna-gp", {"batch_size": "10"}, "batch_size", "'10'"),
 ]
+
+
+def skip_without_extra(name: str) -> None:
+    """Skip unless the algorithm's optional dependencies (the peers' extra) are installed."""
+    missing = peers.missing_modules(getattr(ALGORITHMS[name], "requires", ()))
+    if missing:
+        pytest.skip(f"{name} needs the 'peers' extra ({', '.join(missing)} not installed)")
 
 
 @pytest.mark.parametrize(("name", "options", "option", "shown"), BAD)
 def test_a_bad_option_raises_an_option_error_naming_option_and_value(name, options, option, shown):
+    skip_without_extra(name)
     with pytest.raises(OptionError) as err:
         make(name, 4, **options)
     message = str(err.value)
@@ -52,6 +64,7 @@ def test_a_bad_option_raises_an_option_error_naming_option_and_value(name, optio
 
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_an_unknown_option_name_lists_the_valid_ones(name):
+    skip_without_extra(name)
     with pytest.raises(OptionError, match=f"unknown option 'nope' for {name}; valid: ") as err:
         make(name, 4, nope=1)
     for option in make(name, 4).options:
@@ -60,6 +73,7 @@ def test_an_unknown_option_name_lists_the_valid_ones(name):
 
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_options_round_trip_through_json_and_rebuild_the_algorithm(name):
+    skip_without_extra(name)
     algo = make(name, 4)
     options = json.loads(json.dumps(algo.options))
     assert make(name, 4, **options).options == algo.options

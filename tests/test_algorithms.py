@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, maximise, reflect
+from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, maximise, peers, reflect
 from mjxcpg.algorithms import bo as bo_module
 from mjxcpg.search import run_search
 
@@ -25,9 +25,25 @@ TINY = {
     "cmaes": {},
     "bo": TINY_BO,
     "bo-level": TINY_BO | {"line": -0.02},  # near the maximum, above the initial best
+    # Optuna's samplers (the 'peers' extra); the GP is slow per trial: batches of 4, so the
+    # contract's fourth batch is the first after its 10 start-up trials.
+    "optuna-tpe": {"batch_size": 8},
+    "optuna-cmaes": {},  # a population of 10 at d = 10
+    "optuna-gp": {"batch_size": 4},
 }
 FIRST_BATCH = {"random": 10, "sobol": 16, "ga": 30, "cmaes": 30, "bo": 20, "bo-level": 20}
+FIRST_BATCH |= {"optuna-tpe": 8, "optuna-cmaes": 10, "optuna-gp": 4}
 BUDGET = {"random": 200, "sobol": 256, "ga": 150, "cmaes": 150, "bo": 50, "bo-level": 50}
+BUDGET |= {"optuna-tpe": 80, "optuna-cmaes": 100, "optuna-gp": 20}
+# Algorithms that need no first batch whole (a cut first batch is just random points).
+ANY_BUDGET = {"random", "sobol", "optuna-tpe", "optuna-cmaes", "optuna-gp"}
+
+
+def skip_without_extra(name: str) -> None:
+    """Skip unless the algorithm's optional dependencies (the peers' extra) are installed."""
+    missing = peers.missing_modules(getattr(ALGORITHMS[name], "requires", ()))
+    if missing:
+        pytest.skip(f"{name} needs the 'peers' extra ({', '.join(missing)} not installed)")
 
 
 def sphere(U: np.ndarray) -> dict[str, np.ndarray]:
@@ -39,7 +55,8 @@ def test_registry_has_the_reports_algorithms():
     assert {"random", "sobol", "ga", "cmaes", "bo", "bo-level"} <= set(ALGORITHMS)
     for name, cls in ALGORITHMS.items():
         assert cls.name == name
-        assert make(name, 3).dim == 3
+        if not peers.missing_modules(getattr(cls, "requires", ())):
+            assert make(name, 3).dim == 3
 
 
 def ask_tell(algo, seed: int, n_batches: int, replay=()):
@@ -67,11 +84,12 @@ def ask_tell(algo, seed: int, n_batches: int, replay=()):
 def test_every_algorithm_keeps_the_ask_tell_contract(name):
     """Batches of the promised size in the cube; the options rebuild the algorithm (through
     JSON, as a run records them); same seed, same batches; a replayed resume is bit-identical."""
+    skip_without_extra(name)
     algo = make(name, D, **TINY[name])
     run = ask_tell(algo, seed=3, n_batches=4)
     sizes = [len(U) for U, _ in run]
     assert sizes[0] == FIRST_BATCH[name]
-    assert algo.min_budget == (1 if name in ("random", "sobol") else FIRST_BATCH[name])
+    assert algo.min_budget == (1 if name in ANY_BUDGET else FIRST_BATCH[name])
     if name.startswith("bo"):
         assert all(1 <= m <= algo.config.q for m in sizes[1:])
     else:
@@ -97,6 +115,7 @@ def test_unknown_algorithm_name_lists_the_valid_ones():
 
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_every_algorithm_improves_on_its_initial_design(name, tmp_path):
+    skip_without_extra(name)
     algo = make(name, D, **TINY[name])
     history = run_search(algo, sphere, BUDGET[name], seed=1, out_dir=tmp_path / name)
     first = history.batches[0].fields["reward"]

@@ -4,6 +4,10 @@
 builds one; each class's options are one frozen dataclass (`cls.Options`), and a bad option
 raises `OptionError` (a ValueError) naming it and its value. Every algorithm maximises reward
 over [0, 1]^d (see `base.Algorithm`).
+
+The Optuna peers (`optuna-tpe`, `optuna-cmaes`, `optuna-gp`, in `peers`) are always registered;
+building one without the optional extra 'peers' installed raises `peers.MissingExtra` (a
+UsageError) with the install command.
 """
 
 from __future__ import annotations
@@ -14,10 +18,11 @@ from mjxcpg.algorithms.base import Algorithm, OptionError, Options, reflect, to_
 from mjxcpg.algorithms.bo import BO, BOLevel
 from mjxcpg.algorithms.cmaes import CMAES
 from mjxcpg.algorithms.ga import GA
+from mjxcpg.algorithms.peers import PEERS, OptunaCmaEs, OptunaGP, OptunaTPE
 from mjxcpg.algorithms.random_search import RandomSearch, SobolSearch
 
 ALGORITHMS: dict[str, type[Algorithm]] = {
-    cls.name: cls for cls in (RandomSearch, SobolSearch, GA, CMAES, BO, BOLevel)
+    cls.name: cls for cls in (RandomSearch, SobolSearch, GA, CMAES, BO, BOLevel, *PEERS)
 }
 
 
@@ -40,6 +45,9 @@ __all__ = [
     "GA",
     "OptionError",
     "Options",
+    "OptunaCmaEs",
+    "OptunaGP",
+    "OptunaTPE",
     "RandomSearch",
     "SobolSearch",
     "make",
