@@ -12,8 +12,10 @@ results to docs/results/<stage>.json and its table into the README between the m
   which tests/test_fidelity.py holds to the contact limits).
 - fidelity: servo step, push and contact measurements (mjxcpg.fidelity) on the model and on the
   0.1 model (assets/nao/nao_v1.xml): the servo and contact tables.
-- compare: `mjxcpg compare --config experiments/report.toml` (random, GA, BO; 1200 each; 3 seeds),
-  the counts table and figure, and how many qualified sets of each algorithm really walk.
+- compare: `mjxcpg compare --config experiments/report.toml` (random, GA, BO, CMA-ES and the
+  Optuna peers; 1200 each; 10 seeds) as shard processes side by side, then `mjxcpg show`: the
+  counts table (median and quartiles), the rank tests of the report's claims, the figure, and
+  how many qualified sets of each algorithm really walk.
 - variants: the 1200-evaluation comparison of random, GA, BO and CMA-ES (seed 0) on model variants
   (servos as in 0.1, friction 0.7 / 1.3, the report's CPG start): does the ranking hold?
 - robustness: `mjxcpg robustness` on each algorithm's seed-0 run of the comparison.
@@ -337,49 +339,123 @@ def _counts(run: Path, lines=(0.07, 0.1)) -> dict:
     return out
 
 
+COMPARE_SHARDS = 2  # shard processes run side by side (`mjxcpg compare --shard K/N`)
+WALK_SEEDS = 3  # seeds per algorithm whose qualified sets are checked for stepping
+# The report's claims, as one-sided tests "A finds more than B" at the full budget.
+CLAIMS = [
+    ("BO finds more qualified sets than random search", "bo", "random"),
+    ("BO finds more than the GA", "bo", "ga"),
+    ("random search finds more than the GA (the GA weakest)", "random", "ga"),
+]
+
+
+def _cell(r: dict) -> str:
+    return f"{float(r['median']):.0f} [{float(r['q25']):.0f}, {float(r['q75']):.0f}]"
+
+
 def stage_compare(fresh: bool) -> None:
+    import csv
+    import tomllib
+
     out = RUNS / "report"
     if fresh:
         shutil.rmtree(out, ignore_errors=True)
-    if not (out / "timing.json").exists():
-        resume = ["--resume"] if out.exists() else []
-        mjxcpg("compare", "--config", "experiments/report.toml", "--out", out, *resume)
-    wall = json.loads((out / "timing.json").read_text())["wall_s"]
-    shutil.copy(out / "counts.png", DOCS / "compare_3seeds.png")
-    shutil.copy(out / "counts.csv", DOCS / "compare_3seeds.csv")
-    import csv
-
+    cfg = tomllib.loads((ROOT / "experiments" / "report.toml").read_text())
+    algos, seeds, budget = cfg["algos"], cfg["seeds"], cfg["budget"]
+    timing = [
+        out / f"timing_shard_{k}_of_{COMPARE_SHARDS}.json" for k in range(1, 1 + COMPARE_SHARDS)
+    ]
+    if not all(t.exists() for t in timing):
+        # N shard processes into one directory, side by side: how an array job fills it
+        exe = Path(sys.executable).parent / "mjxcpg"
+        procs = []
+        for k in range(1, COMPARE_SHARDS + 1):
+            args = ["compare", "--config", "experiments/report.toml", "--out", str(out)]
+            args += ["--shard", f"{k}/{COMPARE_SHARDS}"]
+            if out.exists():
+                args.append("--resume")
+            print("$ mjxcpg " + " ".join(args), flush=True)
+            log = open(RUNS / f"report_shard_{k}.log", "w")
+            procs.append(subprocess.Popen([str(exe), *args], cwd=ROOT, stdout=log, stderr=log))
+            time.sleep(5)  # the first shard writes config.json
+        codes = [p.wait() for p in procs]
+        if any(codes):
+            raise SystemExit(f"a shard failed {codes}: see {RUNS}/report_shard_*.log")
+    mjxcpg("show", out)
+    shard_wall = [json.loads(t.read_text())["wall_s"] for t in timing]
+    shutil.copy(out / "counts.png", DOCS / "compare.png")
+    shutil.copy(out / "counts.csv", DOCS / "compare_counts.csv")
+    shutil.copy(out / "rank_tests.csv", DOCS / "compare_rank_tests.csv")
     rows_csv = list(csv.DictReader((out / "counts.csv").open()))
+    tests = list(csv.DictReader((out / "rank_tests.csv").open()))
     by = {(r["algorithm"], int(r["evaluations"]), float(r["line"])): r for r in rows_csv}
-    algos = sorted({r["algorithm"] for r in rows_csv}, key=["random", "ga", "bo"].index)
     rows = []
     for algo in algos:
-        for cp in (300, 600, 900, 1200):
-            cells = [algo, cp]
-            for line in (-0.1, 0.07, 0.1):
-                r = by[(algo, cp, line)]
-                cells.append(f"{float(r['mean']):.1f} ± {float(r['std']):.1f} ({r['per_seed']})")
-            rows.append(cells)
-    text = table(["algorithm", "evals", "fell (< −0.1)", "≥ 0.07", "≥ 0.1"], rows, "lrrrr")
+        for cp in cfg["checkpoints"]:
+            if (algo, cp, 0.07) in by:
+                n = by[(algo, cp, 0.07)]["seeds"]
+                rows.append([algo, cp, n] + [_cell(by[(algo, cp, x)]) for x in cfg["lines"]])
+    text = table(["algorithm", "evals", "seeds", "fell (< −0.1)", "≥ 0.07", "≥ 0.1"], rows)
+    # p-values of "row finds more than column" at the full budget, line 0.07, Holm-adjusted
+    t07 = {(t["a"], t["b"]): t for t in tests if float(t["line"]) == 0.07}
+    prow = [
+        [a] + ["–" if a == b else f"{float(t07[(a, b)]['p_holm']):.2g}" for b in algos]
+        for a in algos
+    ]
+    text += (
+        f"\n\nMedian [25th, 75th percentile] over seeds 0-{seeds - 1}, native backend, "
+        f"{machine()}; {COMPARE_SHARDS} shard processes side by side "
+        f"(`mjxcpg compare --config experiments/report.toml --shard K/{COMPARE_SHARDS}`), "
+        f"{max(shard_wall) / 60:.0f} min wall ({sum(shard_wall) / 60:.0f} min of shard time). "
+        f"One-sided Mann-Whitney U over seeds at {budget} evaluations, sets ≥ 0.07: "
+        "Holm-adjusted p-value of \"the row's algorithm finds more than the column's\" "
+        "(all lines, raw and adjusted p and effect sizes in `docs/compare_rank_tests.csv`):\n\n"
+    )
+    text += table(["row > column", *algos], prow, "l" + "r" * len(algos))
+    claims = []
+    for what, a, b in CLAIMS:
+        if a in algos and b in algos:
+            for line in (0.07, 0.1):
+                t = next(t for t in tests if (t["a"], t["b"], float(t["line"])) == (a, b, line))
+                claims.append(
+                    [
+                        what,
+                        f"≥ {line}",
+                        f"{float(t['median_a']):.0f} vs {float(t['median_b']):.0f}",
+                        f"{float(t['effect']):.2f}",
+                        f"{float(t['p']):.2g}",
+                        f"{float(t['p_holm']):.2g}",
+                    ]
+                )
+    ga_zero = (
+        [int(v) for v in by[("ga", budget, 0.1)]["per_seed"].split()]
+        if ("ga", budget, 0.1) in by
+        else []
+    )
+    text += "\n\nThe report's claims, tested:\n\n" + table(
+        ["claim", "line", "medians", "P(A > B)", "p", "p (Holm)"], claims, "llrrrr"
+    )
+    if ga_zero:
+        text += (
+            f'\n\n"No GA sample above 0.1 within {budget}": {sum(v == 0 for v in ga_zero)} of '
+            f"{len(ga_zero)} GA seeds found none (per seed: {' '.join(map(str, ga_zero))})."
+        )
     walk_rows, walk = [], {}
     for algo in algos:
         got, checked = 0, 0
-        for seed in range(3):
-            run = run_dir(out, algo, seed)
-            x, r = run_rewards(run)
-            w, c = walking_share(None, x[:1200], r[:1200], 0.1, seed)
+        for seed in range(min(WALK_SEEDS, seeds)):
+            x, r = run_rewards(run_dir(out, algo, seed))
+            w, c = walking_share(None, x[:budget], r[:budget], 0.1, seed)
             got, checked = got + w, checked + c
         walk[algo] = (got, checked)
         walk_rows.append([algo, f"{got} of {checked}" if checked else "– (none ≥ 0.1)"])
     text += (
-        "\n\nMean ± standard deviation over seeds 0-2 (each seed in brackets), native "
-        f"backend, {machine()}; the last `mjxcpg compare` call into the directory took "
-        f"{wall / 60:.1f} min (`timing.json`). Of the sets ≥ 0.1 (up to {WALK_SAMPLE} sampled "
-        "per run), how many really step (`gait.analyse`):\n\n"
+        f"\n\nOf the sets ≥ 0.1 of seeds 0-{min(WALK_SEEDS, seeds) - 1} (up to {WALK_SAMPLE} "
+        "sampled per run), how many really step (`gait.analyse`):\n\n"
     )
     text += table(["algorithm", "walking among the sets ≥ 0.1 checked"], walk_rows)
     splice("compare", text)
-    save("compare", {"rows": rows_csv, "wall_s": wall, "walking": walk})
+    save("compare", {"rows": rows_csv, "tests": tests, "shard_wall_s": shard_wall, "walking": walk})
 
 
 def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
