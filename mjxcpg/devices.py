@@ -7,10 +7,11 @@ steps/s). The flag is read once, when JAX initialises, so `use_cpu_cores()` must
 first `import jax` of the process: the CLI does it first thing; notebooks call it in their first
 cell (or set XLA_FLAGS in the environment).
 
-Several hosts: start every process with `jax.distributed.initialize(...)` (JAX's multi-process
+Several hosts: start every process with `distributed.initialize(...)` (JAX's multi-process
 runtime); `jax.devices()` then lists every host's devices and the evaluator's mesh spans them
-all, each process feeding its own part of the batch. For independent sweeps (different seeds or
-algorithms) it is simpler and as fast to run one `mjxcpg` process per host with its own `--out`.
+all, each process stepping the walks on its own devices. For independent sweeps (different
+seeds or algorithms) it is simpler and as fast to run one `mjxcpg` process per host with its
+own `--out`.
 """
 
 from __future__ import annotations

@@ -184,8 +184,11 @@ def result(xy, xy0, fell, diverged, steps) -> WalkResult:
 
 
 def stand_data(model: mujoco.MjModel) -> mjx.Data:
-    """MJX data at the stand keyframe, forward-computed."""
-    return mjx.put_data(model, stand_mjdata(model))
+    """MJX data at the stand keyframe, forward-computed, on this process's first device.
+
+    (MJX's own default is `jax.devices()[0]`, which over several processes is process 0's.)
+    """
+    return mjx.put_data(model, stand_mjdata(model), device=jax.local_devices()[0])
 
 
 def init(data0: mjx.Data, cfg: WalkConfig) -> WalkState:

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from mjxcpg import cpg, rollout
+from mjxcpg import cpg, distributed, rollout
 from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
 from mjxcpg.cpg import CPGParams
 from mjxcpg.devices import batch_sharding
@@ -34,27 +34,35 @@ def _rows(tree, rows: np.ndarray):
     return jax.tree.map(lambda a: np.asarray(a)[rows], tree)
 
 
-# Walk-slot pool sizes when the caller names none (each one compile). On 2 CPU cores 32 slots
-# ran fastest per walk (docs/speed.md), so one pool serves every batch, and the walks still
-# going when the queue runs dry finish in 8; an accelerator wants wide batches.
+# Walk-slot pool sizes when the caller names none (each one compile), per process: over several
+# processes (distributed.py) the pool spans them all, so each process's share stays this size.
+# On 2 CPU cores 32 slots ran fastest per walk (docs/speed.md), so one pool serves every batch,
+# and the walks still going when the queue runs dry finish in 8; an accelerator wants wide batches.
 CPU_SLOTS = (8, 32)
 ACCELERATOR_SLOTS = (256, 1024, 4096, 16384)
 
 
 class MJXBackend(Backend):
-    """MJX on every local device: a refilled pool of walk slots, sharded, one program per size."""
+    """MJX on every device: a refilled pool of walk slots, sharded, one program per size.
+
+    Over several processes (`distributed.initialize`) the devices are every process's: each
+    process is given the same batch, steps the slots on its own devices, and reads every slot's
+    end-of-chunk scalars (`distributed.to_host`), so all run the same pool logic and return the
+    same results, equal bit for bit to one process with as many devices.
+    """
 
     name = "mjx"
 
     def __init__(self, model, cfg, buckets, chunk, nthread=0):
         if buckets is None:
             buckets = CPU_SLOTS if jax.default_backend() == "cpu" else ACCELERATOR_SLOTS
+            buckets = tuple(b * jax.process_count() for b in buckets)
         super().__init__(model, cfg, buckets, chunk, nthread)
         ndev = jax.device_count()
         # every pool size must split evenly over the devices
         self.buckets = tuple(sorted({ndev * math.ceil(b / ndev) for b in self.buckets}))
         self.sharding = batch_sharding()
-        self._mx = mjx.put_model(model)
+        self._mx = mjx.put_model(model, device=jax.local_devices()[0])  # not process 0's
         self._start = rollout.init(rollout.stand_data(model), cfg)
         self._horizon = np.int32(cfg.horizon)  # traced: every horizon shares the programs
         self._jit = self._chunk()
@@ -103,7 +111,7 @@ class MJXBackend(Backend):
 
     def place(self, tree):
         """A host PyTree with a slot axis first, split over the devices."""
-        return jax.device_put(tree, self.sharding)
+        return distributed.place(tree, self.sharding)
 
     def blank(self, slots: int) -> rollout.WalkState:
         """`slots` walks at the stand pose, placed (each is restarted before it walks)."""
@@ -112,6 +120,7 @@ class MJXBackend(Backend):
         )
 
     def walk(self, params: CPGParams) -> WalkResult:
+        distributed.check_same(params)  # several processes: all must walk the same batch
         n = len(params.kf)
         out = WalkResult.empty(n)
         slots = bucket_size(n, self.buckets)
@@ -143,14 +152,15 @@ class MJXBackend(Backend):
                 # survivor walks its remaining steps without a wide batch of idle slots
                 slots = bucket_size(len(busy), self.buckets)
                 rows = np.concatenate([busy, np.repeat(busy[:1], slots - len(busy))])
-                state = self.place(_rows(state, rows))
+                state = self.place(_rows(distributed.to_host(state), rows))
                 p, fresh = _rows(p, rows), fresh[rows]
                 who = np.concatenate([who[busy], np.full(slots - len(busy), -1)])
             chunks += 1
             slot_steps += slots * self.chunk
             run = self.program(slots)
             state, res = run(self.place(p), state, self.place(fresh), self._horizon)
-            res = jax.device_get(res)  # the one host sync per chunk: a few scalars per slot
+            # the one host sync per chunk: a few scalars per slot (from every process)
+            res = distributed.to_host(res)
             fresh[:] = False
             ended = (who >= 0) & (res.fell | (res.steps >= self.cfg.horizon))
             if ended.any():

@@ -63,9 +63,15 @@ def measured_rates() -> dict[str, float]:
 
 
 def auto_backend() -> str:
-    """The backend measured faster on this host; unmeasured: native on a CPU-only host."""
+    """The backend measured faster on this host; unmeasured: native on a CPU-only host.
+
+    Over several processes (`distributed.initialize`) MJX, the backend that spreads one batch
+    over every process's devices (native would walk the whole batch in every process).
+    """
     import jax
 
+    if jax.process_count() > 1:
+        return "mjx"
     rates = measured_rates()
     if rates:
         return max(sorted(rates), key=rates.get)
