@@ -135,6 +135,22 @@ def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(h["params"]), np.asarray(h.reward)
 
 
+def distinct(params: np.ndarray, rewards: np.ndarray, line: float, radius: float) -> int:
+    """How many of the sets >= line are distinct gaits: greedy thinning, best first, keeping a
+    set only if it lies farther than `radius` from every kept one in the unit cube."""
+    from mjxcpg.space import SearchSpace
+
+    u = SearchSpace.default().to_unit(params[rewards >= line])
+    kept: list[np.ndarray] = []
+    for i in np.argsort(-rewards[rewards >= line], kind="stable"):
+        if all(np.linalg.norm(u[i] - k) > radius for k in kept):
+            kept.append(u[i])
+    return len(kept)
+
+
+DISTINCT_RADIUS = 0.1  # in the unit cube: 10 % of one parameter's range, or ~3 % of each of 10
+
+
 # -------------------------------------------------------------------- stages
 def stage_sweep(fresh: bool) -> None:
     from mjxcpg import fidelity
@@ -440,6 +456,22 @@ def stage_compare(fresh: bool) -> None:
             f'\n\n"No GA sample above 0.1 within {budget}": {sum(v == 0 for v in ga_zero)} of '
             f"{len(ga_zero)} GA seeds found none (per seed: {' '.join(map(str, ga_zero))})."
         )
+    dist_rows, dist = [], {}
+    for algo in algos:
+        d = [
+            distinct(*run_rewards(run_dir(out, algo, seed)), 0.07, DISTINCT_RADIUS)
+            for seed in range(seeds)
+        ]
+        dist[algo] = d
+        q25, med, q75 = np.percentile(d, [25, 50, 75])
+        dist_rows.append([algo, f"{med:.0f} [{q25:.0f}, {q75:.0f}]", " ".join(map(str, d))])
+    text += (
+        "\n\nA count of qualified sets rewards piling samples into one basin: a converged "
+        "CMA-ES or a κ = 1 phase of BO places many near-identical points, nearly the same gait. "
+        f"Distinct sets ≥ 0.07 (greedy thinning, best first, {DISTINCT_RADIUS} apart in the unit "
+        "cube), per seed:\n\n"
+    )
+    text += table(["algorithm", "distinct sets ≥ 0.07, median [IQR]", "per seed"], dist_rows)
     walk_rows, walk = [], {}
     for algo in algos:
         got, checked = 0, 0
@@ -455,7 +487,16 @@ def stage_compare(fresh: bool) -> None:
     )
     text += table(["algorithm", "walking among the sets ≥ 0.1 checked"], walk_rows)
     splice("compare", text)
-    save("compare", {"rows": rows_csv, "tests": tests, "shard_wall_s": shard_wall, "walking": walk})
+    save(
+        "compare",
+        {
+            "rows": rows_csv,
+            "tests": tests,
+            "shard_wall_s": shard_wall,
+            "walking": walk,
+            "distinct_0.07": dist,
+        },
+    )
 
 
 def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
