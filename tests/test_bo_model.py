@@ -1,7 +1,9 @@
-"""BO's model upkeep: when it refits, the rank-q update between refits, and what skipping costs."""
+"""BO's model upkeep and its shortcuts: when it refits, the rank-q update between refits, what
+skipping a refit costs, the float32 ascent against float64, and the fit's reported NLL."""
 
 from __future__ import annotations
 
+import gpjax as gpx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -105,3 +107,71 @@ def test_skipping_a_refit_costs_under_five_percent_of_the_acquisition(kappa):
         mu, var = gp.predict(post, jnp.asarray(np.stack([U_short[0], U_full[0]])))
         a_short, a_full = np.asarray(score(mu, jnp.sqrt(var), kappa, 0.0, "ucb"))
     assert a_short >= a_full - SHORTCUT_REGRET * abs(a_full), (a_short, a_full)
+
+
+def _posterior_at(noise_ratio, n=230):
+    """A GP fitted to `smooth` (n = 230, bucket 256), its noise then set to ratio x variance."""
+    X, y = _data(n)
+    Xp, yp, mask = gp.pad(X, y, 256)
+    ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+    h, _ = gp.fit(gp.Hypers.default(D), Xp, ys, mask, 20)
+    h = h.replace(noise=jnp.asarray(noise_ratio) * h.variance)
+    return gp.condition(h, Xp, ys, mask)
+
+
+ASCENT = dict(acquisition="ucb", batch_size=20, n_starts=8, n_steps=10, pool_size=128)
+
+
+@pytest.mark.parametrize("kappa", [1.0, 10.0])
+def test_float32_ascent_gives_the_float64_batch_where_the_gram_matrix_allows(kappa):
+    """At noise / variance = 1e-2 (the threshold) the float32 ascent's batch matches float64's:
+    every point's score to 1e-4 (standardised units; measured 2e-5) and the points to 1e-3 in
+    the cube (measured 2e-4). What it returns is float64: the first point's mean and std are
+    the posterior's at that point to 1e-10, and no point scores below its best start."""
+    with jax.enable_x64(True):
+        post = _posterior_at(maximise.LOW_PRECISION_NOISE_RATIO)
+        S = jax.random.uniform(jax.random.key(2), (512, D), dtype=jnp.float64)
+        U64, i64 = maximise.propose(post, S, kappa, 0.0, 0.05, **ASCENT)
+        U32, i32 = maximise.propose(post, S, kappa, 0.0, 0.05, ascent_dtype="float32", **ASCENT)
+        mu, var = gp.predict(post, U32[:1])
+    assert U32.dtype == jnp.float64 and i32["score"].dtype == jnp.float64
+    np.testing.assert_allclose(i32["score"], i64["score"], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(U32, U64, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(i32["mu"][0], mu[0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(i32["sd"][0], np.sqrt(var[0]), rtol=0, atol=1e-10)
+    assert np.all(np.asarray(i32["score"]) >= np.asarray(i32["start_score"]))
+
+
+def test_float32_ascent_is_not_used_on_an_ill_conditioned_gram_matrix():
+    """Below the threshold (noise at 1e-6 of the variance) the batch is float64's, exactly."""
+    with jax.enable_x64(True):
+        post = _posterior_at(1e-6)
+        S = jax.random.uniform(jax.random.key(2), (512, D), dtype=jnp.float64)
+        U64, i64 = maximise.propose(post, S, 10.0, 0.0, 0.05, **ASCENT)
+        U32, i32 = maximise.propose(post, S, 10.0, 0.0, 0.05, ascent_dtype="float32", **ASCENT)
+    np.testing.assert_array_equal(U32, U64)
+    np.testing.assert_array_equal(i32["score"], i64["score"])
+
+
+@pytest.mark.parametrize("iters", [0, 5])
+def test_fit_reports_the_nll_of_the_hypers_it_returns(iters):
+    """The NLL comes from L-BFGS's final objective, not a fresh factorisation: it equals the
+    masked NLL of the returned hyperparameters to 1e-9 (relative)."""
+    X, y = _data(200)
+    with jax.enable_x64(True):
+        Xp, yp, mask = gp.pad(X, y, 256)
+        ys, _, _ = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+        h, nll = gp.fit(gp.Hypers.default(D), Xp, ys, mask, iters)
+        data = gpx.Dataset(X=jnp.asarray(Xp), y=ys[:, None])
+        ref = gp.masked_nll(gp.build_model(h), data, jnp.asarray(mask))
+    np.testing.assert_allclose(nll, ref, rtol=1e-9)
+
+
+def test_lapack_threads_is_scoped():
+    lib = gp._scipy_openblas()
+    if lib is None:
+        pytest.skip("scipy has no bundled OpenBLAS here")
+    before = lib.scipy_openblas_get_num_threads()
+    with gp.lapack_threads(1):
+        assert lib.scipy_openblas_get_num_threads() == 1
+    assert lib.scipy_openblas_get_num_threads() == before

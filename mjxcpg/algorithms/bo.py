@@ -7,23 +7,28 @@ phase, q = 1 the report's sequential loop. `acquisition="level"` (registered as 
 swaps UCB for the straddle rule around the standard line `line` (`acquisition.py`).
 
 The model per batch, in `ask` (so the last `tell` of a run costs nothing):
-- refit: the GP's hyperparameters are refitted (warm-started L-BFGS, `gp.fit`; cold with
-  `fit_iters_cold` the first time) only when the data have grown by `refit_growth` (25 %) since
-  the last fit: at n = 300, 400, 500, 650, 850, 1100 in a 1200 run, 6 fits instead of 18, the
-  large-n ones being the ones skipped. Between refits the hyperparameters and the reward
-  standardisation stay those of the last fit.
+- refit: the GP's hyperparameters are refitted (`gp.fit`: L-BFGS warm-started from the last fit
+  for `fit_iters_warm` = 5 iterations; cold for `fit_iters_cold` = 50 the first time) only when
+  the data have grown by `refit_growth` (25 %) since the last fit: at n = 300, 400, 500, 650,
+  850, 1100 in a 1200 run, 6 fits instead of 18, the large-n ones being the ones skipped.
+  Between refits the hyperparameters and the reward standardisation stay those of the last fit.
+  5 warm iterations, not 10: on the refit states of a 1200 run, scored by a model refitted with
+  30 iterations, the batches of 3, 5 and 10-iteration fits were alike (first point's UCB within
+  2 %); 50 cold iterations ended within 0.001 nats of 100.
 - conditioning: after a refit the Gram matrix is factorised afresh (`gp.condition`); between
   refits the new batch enters by a rank-q block update of the cached K^-1 (`gp.extend`), exact
   in exact arithmetic (a test holds it to the fresh factorisation).
-`benchmarks/bench_bo.py` at n = 1200, medians on 2 cores shared with other jobs (load ~7):
-the old batch (refit with 10 L-BFGS iterations, factorise, propose from 4096 candidates) 33.2 s;
-no refit 8.1 s; rank-q update instead of the factorisation 5.0 s; 1024 candidates 3.8 s (the
-batch's mean mu + sd within 4 % of 4096's in two runs), the default's batch at n = 1200, 8.7x
-faster than the old one; a second run: 30.3 s against 4.2 s, amortised over a run 6.5 s. float32
-is no lever: the Gram matrix's condition number (~1e10) is beyond its 7 digits. What BO finds
-did not drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2:
-81, 182, 452 (69, 56, 134 at least 0.05 apart in the cube); before, refitting every batch and
-4096 candidates: 26, 92, 159.
+- the batch: `maximise.propose`, its gradient ascent in float32 (`ascent_dtype`) where the
+  Gram matrix is well conditioned enough, everything it returns float64.
+LAPACK runs single-threaded during an ask (`gp.lapack_threads`). `benchmarks/bench_bo.py` at
+n = 1200 against this module at 8e7dbb9, interleaved in one process, medians on 2 cores at load
+1.5 / 5.3: the default ask (no refit, rank-q update, batch of 50) 0.42 / 0.53 s, was
+0.76 / 1.62 s, the same batch score; an ask with a refit due 1.91 / 2.61 s, was 3.79 / 32.79 s;
+a whole 1200 run on the bench's synthetic reward 0.86 s per ask (load 2.1). docs/speed.md has
+the levers one by one. Earlier (8.7x with 1024 candidates instead of 4096 and the rank-q update,
+load ~7), what BO finds did not drop: sets >= 0.07 in 1200 native walks of
+`assets/nao/nao_v1.xml`, seeds 0, 1, 2: 81, 182, 452 (69, 56, 134 at least 0.05 apart in the
+cube); before, refitting every batch and 4096 candidates: 26, 92, 159.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
 on data padded to a bucket, so `fit`, `condition`, `extend` and `propose` compile once per
@@ -67,8 +72,9 @@ class BOOptions(Options):
     n_steps: int = 10
     ascent_lr: float = 0.05
     local_std: float = 0.02
-    fit_iters_cold: int = 100
-    fit_iters_warm: int = 10
+    ascent_dtype: str = "float32"  # the ascent's precision; rescoring and bookkeeping: float64
+    fit_iters_cold: int = 50
+    fit_iters_warm: int = 5
     refit_growth: float = 0.25
     bucket: int = 256
 
@@ -82,6 +88,8 @@ class BOOptions(Options):
                      "fit_iters_cold", "bucket"):  # fmt: skip
             check(name, getattr(self, name), getattr(self, name) >= 1, "an int >= 1")
         check("fit_iters_warm", self.fit_iters_warm, self.fit_iters_warm >= 0, "an int >= 0")
+        check("ascent_dtype", self.ascent_dtype, self.ascent_dtype in ("float32", "float64"),
+              "float32 or float64")  # fmt: skip
         check("beta", self.beta, self.beta >= 0.0, ">= 0")
         check("ascent_lr", self.ascent_lr, self.ascent_lr > 0.0, "> 0")
         check("local_std", self.local_std, self.local_std >= 0.0, ">= 0")
@@ -139,11 +147,11 @@ class BO(Algorithm):
         """Data padded to the bucket, standardised by `y_stats` (default: their own stats)."""
         N = gp.bucket_size(len(state.y), self.config.bucket)
         Xp, yp, mask = gp.pad(state.X, state.y, N)
-        ys, y_mean, y_std = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
-        if y_stats is not None:
-            y_mean, y_std = y_stats
-            ys = (jnp.asarray(yp) - y_mean) / y_std * jnp.asarray(mask)
-        return Xp, ys, mask, float(y_mean), float(y_std)
+        if y_stats is None:
+            ys, y_mean, y_std = gp.standardise(jnp.asarray(yp), jnp.asarray(mask))
+            return Xp, ys, mask, float(y_mean), float(y_std)
+        y_mean, y_std = y_stats
+        return Xp, (yp - y_mean) / y_std * mask, mask, float(y_mean), float(y_std)
 
     def needs_refit(self, state: State) -> bool:
         """Whether the next ask refits: first fit, or the data grew by `refit_growth`."""
@@ -199,7 +207,7 @@ class BO(Algorithm):
     def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
         c = self.config
         n = len(state.y)
-        with jax.enable_x64(True):
+        with jax.enable_x64(True), gp.lapack_threads(1):
             if n < c.n_init:
                 U = jax.random.uniform(key, (c.n_init - n, self.dim), dtype=jnp.float64)
                 return np.asarray(U), state.replace(last={"kappa": np.asarray(np.nan)})
@@ -222,6 +230,7 @@ class BO(Algorithm):
                 n_starts=self.n_starts,
                 n_steps=c.n_steps,
                 pool_size=self.pool_size,
+                ascent_dtype=c.ascent_dtype,
             )
             U = np.clip(np.asarray(U), 0.0, 1.0)
             last = {

@@ -20,7 +20,9 @@ through the Cholesky factorisation: measured here at n = 1200, 0.4 s for the val
 respect to it written out, dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r: one factorisation and
 one inverse per evaluation (~0.1-0.2 s at the n = 1280 bucket) instead of reverse-mode
 Cholesky. Prediction uses the same explicit K^-1, so the acquisition's variance term is one
-matrix product.
+matrix product. jaxlib's CPU Cholesky and triangular solves are LAPACK calls into scipy's
+OpenBLAS; BO makes them single-threaded while it asks (`lapack_threads`), which on shared cores
+is 3-40x faster than on OpenBLAS's two spin-waiting threads (a 1280-point Cholesky, load 7).
 
 float64, locally. The GP needs float64 (Gram matrices with a 1e-6 noise floor have condition
 numbers ~1e10), while the MJX rollouts in the same process must stay float32. jax 0.9.2 has a
@@ -39,7 +41,12 @@ nor to any prediction; the code compiles once per bucket, not once per batch.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
+import glob
 import math
+import os
 from functools import partial
 
 import equinox as eqx
@@ -48,6 +55,7 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
+import scipy
 from flax import struct
 from gpjax.parameters import val
 from jaxtyping import Array, Float
@@ -56,6 +64,38 @@ from paramax import AbstractUnwrappable
 LENGTHSCALE_BOUNDS = (0.01, 10.0)
 VARIANCE_BOUNDS = (0.05, 20.0)
 NOISE_BOUNDS = (1e-6, 1.0)  # noise *variance*, in standardised reward units
+
+
+@functools.cache
+def _scipy_openblas():
+    """scipy's bundled OpenBLAS, which serves jaxlib's CPU LAPACK calls; None where absent."""
+    libs = os.path.join(os.path.dirname(scipy.__file__), os.pardir, "scipy.libs")
+    for path in sorted(glob.glob(os.path.join(libs, "libscipy_openblas*.so"))):
+        lib = ctypes.CDLL(path)  # already loaded by scipy.linalg: the same handle
+        if hasattr(lib, "scipy_openblas_set_num_threads"):
+            return lib
+    return None
+
+
+@contextlib.contextmanager
+def lapack_threads(n: int):
+    """LAPACK (Cholesky, triangular solves) on `n` threads inside the block, restored after.
+
+    jaxlib's CPU Cholesky and triangular solves call LAPACK from scipy's OpenBLAS, whose
+    threads spin-wait on each other at every block step. On 2 cores shared with other work a
+    1280-point Cholesky took 1-4.7 s on 2 threads and 0.07-0.3 s on one (load 7; 0.7 GFLOP). A
+    process-wide setting while it lasts; a no-op where scipy has no bundled OpenBLAS.
+    """
+    lib = _scipy_openblas()
+    if lib is None:
+        yield
+        return
+    old = lib.scipy_openblas_get_num_threads()
+    lib.scipy_openblas_set_num_threads(n)
+    try:
+        yield
+    finally:
+        lib.scipy_openblas_set_num_threads(old)
 
 
 class LogBounded(AbstractUnwrappable):
@@ -187,6 +227,7 @@ def neg_log_posterior(model: gpx.gps.ConjugateModel, data: gpx.Dataset, mask) ->
     return masked_nll(model, data, mask) - lengthscale_log_prior(hypers_of(model).lengthscale)
 
 
+@jax.jit
 def standardise(y: Float[Array, " n"], mask) -> tuple[jax.Array, jax.Array, jax.Array]:
     """(y - mean) / std over the real rows (pads set to 0), with the mean and std used."""
     n = jnp.maximum(jnp.sum(mask), 1.0)
@@ -214,9 +255,11 @@ def fit(
     number of points: the minimiser is the same, but L-BFGS's first step (the raw gradient,
     its memory being empty at every call) is then of a sensible size at any n, where the
     summed objective's gradient (~1e2-1e3 at n = 1200) sent it far off and its line search
-    spent up to `max_linesearch_steps` factorisations per iteration coming back. If the fit
-    ends worse than `h0` or non-finite (it should not), `h0` is kept. `max_iters` is traced (it
-    only bounds the while loop), so cold and warm fits share one compilation per bucket.
+    spent up to `max_linesearch_steps` factorisations per iteration coming back. The NLL
+    returned follows from L-BFGS's last objective value and the prior (no refactorisation). If
+    the fit ends worse than `h0` or non-finite (it should not), `h0` is kept. `max_iters` is
+    traced (it only bounds the while loop), so cold and warm fits share one compilation per
+    bucket.
     """
     model0 = build_model(jax.tree.map(jnp.asarray, h0))
     data = gpx.Dataset(X=X, y=y_std[:, None])
@@ -225,7 +268,7 @@ def fit(
     def objective(m, d):
         return neg_log_posterior(m, d, mask) / n
 
-    model, _ = gpx.fit_lbfgs(
+    model, loss = gpx.fit_lbfgs(
         model=model0,
         objective=objective,
         train_data=data,
@@ -233,11 +276,13 @@ def fit(
         max_linesearch_steps=max_linesearch_steps,
         safe=False,  # the input checks insist on a Python int max_iters
     )
-    loss, loss0 = objective(model, data), objective(model0, data)
+    # fit_lbfgs returns the objective at its end; the NLL follows from it and the prior, so the
+    # only extra evaluation is the start's (one factorisation, no inverse).
+    loss0 = objective(model0, data)
     h, h_start = hypers_of(model), hypers_of(model0)
     ok = jnp.isfinite(loss) & (loss <= loss0) & jnp.all(jnp.isfinite(h.lengthscale))
     h = jax.tree.map(lambda new, old: jnp.where(ok, new, old), h, h_start)
-    return h, masked_nll(build_model(h), data, mask)
+    return h, n * jnp.where(ok, loss, loss0) + lengthscale_log_prior(h.lengthscale)
 
 
 @struct.dataclass

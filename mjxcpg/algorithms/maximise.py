@@ -15,6 +15,18 @@ tenth of the cost, and 16 starts gave no better batch than 8. The expensive term
 k(x, X) K^-1 k(X, x); its gradient 2 K^-1 k(X, x) reuses the forward product (`_quad`), so each
 ascent step costs one (starts x N) by (N x N) product.
 
+Cost. The whole batch is one jitted `lax.scan` over its points. The pending set's share of the
+variance is kept in whitened form: L^-1 (L the Cholesky factor of the pending points' covariance
+plus noise) and each pool point's whitened covariance grow by one row per chosen point, so no
+point needs a factorisation or a triangular solve. Those were most of the batch: with a
+Cholesky factor of the pending covariance per point and triangular solves for the pool and each
+ascent step, a batch at n = 1200 took 1.8 s, 0.7 s without the pool's solves and 1.3 s without
+the factorisations (2 cores, load 5). The ascent itself may run in float32 (`ascent_dtype`)
+where the Gram matrix allows it (`LOW_PRECISION_NOISE_RATIO`): its (8 x N) by (N x N) products
+are ~3x faster than float64's on this CPU. Its best visited points are rescored in float64, and
+the winner, the pending bookkeeping and everything returned are float64; a test holds the
+float32 batch to float64's.
+
 With kappa = 1 and a near-noiseless GP a batch may cluster tightly around the mean's maximum:
 GP-BUCB only lowers sigma near pending points, and where mu dominates the next point still lands
 close by. That is the method (it exploits), not a bug; kappa = 10 batches spread widely.
@@ -26,11 +38,16 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import optax
 
 from mjxcpg.algorithms import gp
 from mjxcpg.algorithms.acquisition import score
+
+# The ascent runs in `ascent_dtype` only where the Gram matrix is this well conditioned:
+# cond(K) <= 1 + N variance / noise. On fitted posteriors (n = 850, noise rescaled) the float32
+# ascent's batch scores matched float64's to 1e-5 at noise / variance = 1e-2 and wandered by
+# +-0.4 % below (-0.13 % on average at the 1e-6 noise floor).
+LOW_PRECISION_NOISE_RATIO = 1e-2
 
 
 @jax.custom_vjp
@@ -57,7 +74,14 @@ _quad.defvjp(_quad_fwd, _quad_bwd)
 
 @partial(
     jax.jit,
-    static_argnames=("acquisition", "batch_size", "n_starts", "n_steps", "pool_size"),
+    static_argnames=(
+        "acquisition",
+        "batch_size",
+        "n_starts",
+        "n_steps",
+        "pool_size",
+        "ascent_dtype",
+    ),
 )
 def propose(
     post: gp.Posterior,
@@ -71,6 +95,7 @@ def propose(
     n_starts: int,
     n_steps: int,
     pool_size: int,
+    ascent_dtype: str | None = None,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """A GP-BUCB batch of `batch_size` points in the cube, and each point's score, mean and std.
 
@@ -79,10 +104,19 @@ def propose(
     conditioning on pending points: with c0(x, p) = k(x, p) - k(x, X) K^-1 k(X, p) the
     covariance given the data and M = c0(P, P) + noise I, the pending set removes
     c0(x, P) M^-1 c0(P, x) from var(x); M's Cholesky factor grows by one row per point.
+
+    `ascent_dtype` (default: the posterior's) is the precision of the gradient ascent only:
+    its best visited points are rescored in the posterior's precision, the winner is chosen
+    among them and the starts by that score, and everything returned and all bookkeeping are
+    in the posterior's precision.
     """
     h = post.hypers
     q = batch_size
     N, d = post.X.shape
+    dt = post.X.dtype
+    lo = jnp.dtype(ascent_dtype) if ascent_dtype is not None else dt
+    post_lo = jax.tree.map(lambda a: jnp.asarray(a, lo), post)
+    use_lo = h.noise >= LOW_PRECISION_NOISE_RATIO * h.variance
 
     # Score the candidate set once; keep the best `pool_size` as start points for the batch.
     Kc = gp.cross_cov(post, candidates)
@@ -93,80 +127,100 @@ def propose(
     _, top = jax.lax.top_k(s_c, pool_size)
     pool, B_pool, mu_pool, var_pool0 = candidates[top], Bc[top], mu_c[top], var_c[top]
 
-    def pending_reduction(c, R):
-        """Variance removed by the pending points: c (s, q) data-conditioned covariances."""
-        W = jsl.solve_triangular(R, c.T, lower=True)
-        return jnp.sum(W * W, 0)
-
-    def acq(x, pend):
+    def acq(post, x, pend):
         """Scores at x (s, d) given the pending set; aux: mean, std and k(x, X) K^-1."""
-        P, U, R, chosen = pend
+        h = post.hypers
+        P, U, Linv, chosen = pend
         kx = gp.cross_cov(post, x)
         mu = h.mean + kx @ post.alpha
         quad, kA = _quad(kx, post.K_inv)
         c = (gp.matern52(x, P, h.lengthscale, h.variance) - kx @ U) * chosen
-        var = h.variance - quad - pending_reduction(c, R)
+        w = c @ Linv.T
+        var = h.variance - quad - jnp.sum(w * w, -1)
         sd = jnp.sqrt(jnp.maximum(var, 1e-12 * h.variance))
-        return score(mu, sd, kappa, tau, acquisition), (mu, sd, jax.lax.stop_gradient(kA))
+        s = score(mu, sd, kappa, tau, acquisition)
+        return s, (mu, sd, jax.lax.stop_gradient(kA))
 
     # Adam with a cosine-decayed step (lr -> lr/10): long strides first, local refinement last.
     opt = optax.adam(optax.cosine_decay_schedule(lr, max(n_steps - 1, 1), alpha=0.1))
 
-    def choose(carry, j):
-        P, U, Cpp, Cpool, chosen = carry
-        M = Cpp * (chosen[:, None] * chosen[None, :]) + jnp.diag(chosen * h.noise + 1.0 - chosen)
-        R = jnp.linalg.cholesky(M)
-        pend = (P, U, R, chosen)
-
-        var_pool = var_pool0 - pending_reduction(Cpool * chosen, R)
-        s_pool = score(mu_pool, jnp.sqrt(jnp.maximum(var_pool, 0.0)), kappa, tau, acquisition)
-        _, idx = jax.lax.top_k(s_pool, n_starts)
-        x0 = pool[idx]
+    def ascend(post, pend, x0):
+        """The best point visited by each start's projected Adam ascent, in `post`'s precision."""
+        pend = jax.tree.map(lambda a: a.astype(post.X.dtype), pend)
 
         def evaluate(x):
-            s, vjp, aux = jax.vjp(lambda x: acq(x, pend), x, has_aux=True)
+            s, vjp, _ = jax.vjp(lambda x: acq(post, x, pend), x, has_aux=True)
             (g,) = vjp(jnp.ones_like(s))
-            return s, jnp.nan_to_num(g), aux
+            return s, jnp.nan_to_num(g)
 
         def step(_, st):
             # Evaluate at x (keeping the best point visited per start), then move uphill.
-            x, o, best = st
-            s, g, aux = evaluate(x)
-            better = s > best[1]
-            best = jax.tree.map(
-                lambda new, old: jnp.where(better.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
-                (x, s, *aux),
-                best,
-            )
+            x, o, (xb, sb) = st
+            s, g = evaluate(x)
+            best = jnp.where((s > sb)[:, None], x, xb), jnp.maximum(s, sb)
             upd, o = opt.update(-g, o, x)
             return jnp.clip(x + upd, 0.0, 1.0), o, best
 
         # The first evaluation scores the starts; each of the n_steps - 1 others follows a step.
-        s0, g0, aux0 = evaluate(x0)
-        upd, o = opt.update(-g0, opt.init(x0), x0)
-        x = jnp.clip(x0 + upd, 0.0, 1.0)
-        _, _, (xb, sb, mub, sdb, kAb) = jax.lax.fori_loop(1, n_steps, step, (x, o, (x0, s0, *aux0)))
-        b = jnp.argmax(sb)
-        p = xb[b]
+        x = x0.astype(post.X.dtype)
+        s, g = evaluate(x)
+        upd, o = opt.update(-g, opt.init(x), x)
+        st = (jnp.clip(x + upd, 0.0, 1.0), o, (x, s))
+        _, _, (xb, _) = jax.lax.fori_loop(1, n_steps, step, st)
+        return xb.astype(dt)
 
-        # p becomes pending: its data-conditioned covariance with everything we track.
+    def choose(carry, j):
+        P, U, Linv, W_pool, var_pool, chosen = carry
+        pend = (P, U, Linv, chosen)
+
+        # Starts: the pool's best under the pending set.
+        s_pool = score(mu_pool, jnp.sqrt(jnp.maximum(var_pool, 0.0)), kappa, tau, acquisition)
+        s0, idx = jax.lax.top_k(s_pool, n_starts)
+        x0 = pool[idx]
+        if lo == dt:
+            xb = ascend(post, pend, x0)
+        else:
+            xb = jax.lax.cond(
+                use_lo, lambda: ascend(post_lo, pend, x0), lambda: ascend(post, pend, x0)
+            )
+
+        # The winner, by the score in the posterior's precision, among the best visited points
+        # and the starts (so a point is never worse than its best start).
+        sb, (mub, sdb, kAb) = acq(post, xb, pend)
+        sd0 = jnp.sqrt(jnp.maximum(var_pool[idx], 1e-12 * h.variance))
+        xs = jnp.concatenate([xb, x0])
+        ss = jnp.concatenate([sb, s0])
+        b = jnp.argmax(ss)
+        p, kA = xs[b], jnp.concatenate([kAb, B_pool[idx]])[b]
+        mu_p, sd_p = jnp.concatenate([mub, mu_pool[idx]])[b], jnp.concatenate([sdb, sd0])[b]
+
+        # p becomes pending. With c0 the covariance given the data, M = c0(P, P) + noise I and
+        # L its Cholesky factor, the pending set removes |L^-1 c0(P, x)|^2 from var(x); L and
+        # L^-1 grow by one row per point, and so does each pool point's whitened covariance.
         kp = gp.cross_cov(post, p[None])[0]
-        U = U.at[:, j].set(kAb[b])  # K^-1 k(X, p)
-        P = P.at[j].set(p)
-        cP = gp.matern52(P, p[None], h.lengthscale, h.variance)[:, 0] - U.T @ kp
-        Cpp = Cpp.at[:, j].set(cP).at[j, :].set(cP)
-        Cpool = Cpool.at[:, j].set(
-            gp.matern52(pool, p[None], h.lengthscale, h.variance)[:, 0] - B_pool @ kp
+        c_P = (gp.matern52(P, p[None], h.lengthscale, h.variance)[:, 0] - U.T @ kp) * chosen
+        l = Linv @ c_P  # row j of L, left of the diagonal
+        l_jj = jnp.sqrt(jnp.maximum(h.variance - kp @ kA + h.noise - l @ l, h.noise))
+        e_j = jnp.arange(q) == j
+        Linv = Linv * (1.0 - e_j)[:, None] + e_j[:, None] * ((e_j - l @ Linv) / l_jj)[None, :]
+        c_pool = gp.matern52(pool, p[None], h.lengthscale, h.variance)[:, 0] - B_pool @ kp
+        w_pool = (c_pool - W_pool @ l) / l_jj
+        carry = (
+            P.at[j].set(p),
+            U.at[:, j].set(kA),  # K^-1 k(X, p)
+            Linv,
+            W_pool.at[:, j].set(w_pool),
+            var_pool - w_pool * w_pool,
+            chosen.at[j].set(1.0),
         )
-        chosen = chosen.at[j].set(1.0)
-        return (P, U, Cpp, Cpool, chosen), (p, sb[b], mub[b], sdb[b], s0.max())
+        return carry, (p, ss[b], mu_p, sd_p, s0[0])
 
-    dt = post.X.dtype
     carry = (
         jnp.zeros((q, d), dt),
         jnp.zeros((N, q), dt),
-        jnp.zeros((q, q), dt),
+        jnp.eye(q, dtype=dt),
         jnp.zeros((pool_size, q), dt),
+        var_pool0,
         jnp.zeros((q,), dt),
     )
     _, (X_new, s_new, mu_new, sd_new, s_start) = jax.lax.scan(choose, carry, jnp.arange(q))
