@@ -159,7 +159,8 @@ def load_config(out: str | Path) -> CompareConfig:
     """The settings of the comparison in `out`; RunError if it holds none or they are damaged."""
     out = Path(out)
     if not out.is_dir():
-        raise RunError(f"{out} is not a comparison directory (it does not exist)")
+        why = "it is a file" if out.exists() else "it does not exist"
+        raise RunError(f"{out} is not a comparison directory ({why})")
     path = out / CONFIG_FILE
     if not path.is_file():
         raise RunError(f"{out} holds no comparison ({CONFIG_FILE} missing)")
@@ -284,8 +285,7 @@ class Shown:
     tests: list[dict]
     paths: list[Path]
     damaged: list[str]
-    missing: list[str] = field(default_factory=list)  # "algo seed s" not (or not fully) run
-    wall_s: dict[str, float] = field(default_factory=dict)  # timing file -> wall seconds
+    missing: list[str] = field(default_factory=list)  # per algorithm, seeds not (fully) run
 
 
 def timing_file(shard: Shard) -> str:
@@ -460,12 +460,11 @@ def load_rewards(
                     f"{algo} seed {seed} is in {p0} and {p1} with different evaluations; "
                     "merge only shards of one comparison"
                 )
-        longest = max(found, key=lambda f: f[1].n)[1]
-        rewards.setdefault(algo, []).append(longest.reward)
+        rewards.setdefault(algo, []).append(h0.reward)
     return rewards, damaged
 
 
-def _counts_at(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, cp: int, line: float):
+def _counts_at(rewards: dict[str, list[np.ndarray]], cp: int, line: float):
     """Per algorithm, the count >= `line` within the first `cp` evaluations of each seed that
     has made them."""
     return {
@@ -481,7 +480,7 @@ def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> lis
     rows = []
     for cp in cfg.checkpoints:
         for line in cfg.lines:
-            for algo, vals in _counts_at(rewards, cfg, cp, line).items():
+            for algo, vals in _counts_at(rewards, cp, line).items():
                 if vals:
                     rows.append(
                         {
@@ -506,9 +505,7 @@ def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list
 
     rows = []
     for line in cfg.lines:
-        counts = {
-            a: v for a, v in _counts_at(rewards, cfg, cfg.budget, line).items() if len(v) >= 2
-        }
+        counts = {a: v for a, v in _counts_at(rewards, cfg.budget, line).items() if len(v) >= 2}
         for r in pairwise(counts):
             rows.append({"line": line, "evaluations": cfg.budget, **r})
     return rows
@@ -642,11 +639,4 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
         for algo in cfg.algos
         if n_done.get(algo, 0) < cfg.seeds
     ]
-    wall = {}
-    for d in dirs:
-        for t in sorted(d.glob("timing*.json")):
-            try:
-                wall[str(t)] = float(json.loads(t.read_text())["wall_s"])
-            except (OSError, ValueError, KeyError, TypeError):
-                continue
-    return Shown(cfg, rows, tests, paths, damaged, missing, wall)
+    return Shown(cfg, rows, tests, paths, damaged, missing)

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from test_search import Killer  # the search tests' kill-at-call-n objective
 
 from mjxcpg.algorithms import ALGORITHMS, make, peers
 from mjxcpg.errors import UsageError
@@ -27,19 +28,6 @@ SIZES = {"optuna-tpe": [8, 8, 8, 8, 6], "optuna-cmaes": [10, 10, 10, 5], "optuna
 def sphere(U: np.ndarray) -> dict[str, np.ndarray]:
     """A smooth reward on the cube with its maximum 0 at U = 0.65."""
     return {"reward": -np.sum((U - 0.65) ** 2, axis=1) / U.shape[1]}
-
-
-class Killer:
-    """Wraps an objective; raises on call number `at` (0-based), counting the calls made."""
-
-    def __init__(self, objective, at=None):
-        self.objective, self.at, self.calls = objective, at, 0
-
-    def __call__(self, U):
-        if self.calls == self.at:
-            raise KeyboardInterrupt("simulated kill")
-        self.calls += 1
-        return self.objective(U)
 
 
 def needs(name: str) -> None:
