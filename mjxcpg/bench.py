@@ -3,7 +3,8 @@
 Two workloads at each batch size: uniform random sets from the default space (the real mix,
 where most robots fall within a second) and sets that survive the full 6 s (every robot walks
 600 control steps). Both backends run in one process, so their figures share the machine's
-load; compile time is the first call's extra time, reported apart; medians of `--repeats` runs.
+load. Every program the sizes need is compiled first (`Backend.prepare`, timed and reported
+apart), so each timed call only walks; medians of `--repeats` calls.
 
 Beside the rollouts it measures each engine's bare-step ceiling in the same run: a bare
 `lax.scan` of `mjx.step` from the stand pose, sharded over the devices, and `mujoco.batch` on all
@@ -35,11 +36,9 @@ def survivors(ev_native, space, n_pool: int = 4000, seed: int = 1) -> np.ndarray
 
 
 def _time(ev, x, repeats):
-    t0 = time.perf_counter()
-    ev(x)
-    first = time.perf_counter() - t0
+    """Median of `repeats` calls (the programs are compiled beforehand: `Backend.prepare`)."""
     times = []
-    for _ in range(repeats):
+    for _ in range(max(1, repeats)):
         t0 = time.perf_counter()
         res = ev(x)
         times.append(time.perf_counter() - t0)
@@ -48,7 +47,6 @@ def _time(ev, x, repeats):
         "n": len(x),
         "median_s": med,
         "rollouts_per_s": len(x) / med,
-        "compile_s": max(0.0, first - med),
         "physics_steps_per_s": float(res.steps.sum()) * ev.n_sub / med,
         "fell_fraction": float(res.fell.mean()),
     }
@@ -76,6 +74,11 @@ def run_bench(args) -> int:
     rows = []
     for b in backends:
         impl = evs[b].impl
+        t0 = time.perf_counter()
+        impl.prepare(sizes)  # every program the sizes below run, compiled (or loaded) first
+        compile_s = time.perf_counter() - t0
+        print(f"{b:6s} compile    {compile_s:5.1f} s (all programs of these sizes)", flush=True)
+        rows.append({"backend": b, "compile_s": compile_s})
         batches = sorted({*sizes, *(impl.runs_at(n) for n in sizes)})
         ceil = {n: impl.ceiling(n, args.repeats) for n in batches}
         for n, c in ceil.items():
@@ -91,8 +94,7 @@ def run_bench(args) -> int:
                 print(
                     f"{b:6s} {w:9s} n={n:5d}  {r['rollouts_per_s']:8.1f} rollouts/s  "
                     f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  "
-                    f"{r['of_ceiling']:4.0%} of bare step  "
-                    f"compile {r['compile_s']:5.1f} s  fell {r['fell_fraction']:.0%}",
+                    f"{r['of_ceiling']:4.0%} of bare step  fell {r['fell_fraction']:.0%}",
                     flush=True,
                 )
         rows.append(

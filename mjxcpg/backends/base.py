@@ -68,6 +68,9 @@ class Backend:
         step and the CPG targets (horizon, 12); rows past the result's steps are unused."""
         raise NotImplementedError
 
+    def prepare(self, sizes: Sequence[int]) -> None:
+        """Compile, ahead of time, every program that walks of these batch sizes will run."""
+
     def runs_at(self, n: int) -> int:
         """The batch size the physics really steps for a call of n walks."""
         return n

@@ -14,19 +14,39 @@ walks into a 512 bucket left 41 % of it empty, and every bucket and chunk length
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from concurrent.futures import ThreadPoolExecutor
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
 from mujoco import mjx
 
-from mjxcpg import cpg, distributed, rollout
+from mjxcpg import cpg, distributed, programs, rollout
 from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
 from mjxcpg.cpg import CPGParams
 from mjxcpg.devices import batch_sharding
 from mjxcpg.rollout import WalkResult
+
+
+def model_bytes(model: mujoco.MjModel) -> bytes:
+    """The model's MJB bytes: everything MJX reads from it (the stored programs' key)."""
+    buf = np.empty(mujoco.mj_sizeModel(model), np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return buf.tobytes()
+
+
+def start_pool(n: int, pools) -> int:
+    """The pool a batch of n walks starts in (`MIN_FILL`); pools sorted ascending."""
+    for b in pools:
+        if n <= b:
+            if n >= MIN_FILL * b or b == pools[0]:
+                return b
+            break
+    return max([b for b in pools if b <= n], default=pools[0])
 
 
 def _rows(tree, rows: np.ndarray):
@@ -36,9 +56,13 @@ def _rows(tree, rows: np.ndarray):
 
 # Walk-slot pool sizes when the caller names none (each one compile), per process: over several
 # processes (distributed.py) the pool spans them all, so each process's share stays this size.
-# On 2 CPU cores 32 slots ran fastest per walk (docs/speed.md), so one pool serves every batch,
-# and the walks still going when the queue runs dry finish in 8; an accelerator wants wide batches.
-CPU_SLOTS = (8, 32)
+# On 2 idle CPU cores a wider batch steps faster per robot (bare mjx.step: 11.5k physics steps/s
+# at 32, 17.2k at 300, 20.9k at 1200), so a large batch starts wide and its last walks are
+# carried down into the narrower pools; the comparison's batches (30-64) need only the 32.
+CPU_SLOTS = (32, 128, 512)
+# A batch starts in the smallest pool it fills to at least this share, else in the largest pool
+# it overfills (refilled from the queue): 300 walks start in 128 slots, not in 512 (59 % full).
+MIN_FILL = 0.75
 ACCELERATOR_SLOTS = (256, 1024, 4096, 16384)
 
 
@@ -64,6 +88,8 @@ class MJXBackend(Backend):
         self.sharding = batch_sharding()
         self._mx = mjx.put_model(model, device=jax.local_devices()[0])  # not process 0's
         self._start = rollout.init(rollout.stand_data(model), cfg)
+        self._start_host = jax.tree.map(np.asarray, self._start)
+        self._model_bytes = model_bytes(model)
         self._horizon = np.int32(cfg.horizon)  # traced: every horizon shares the programs
         self._jit = self._chunk()
         self._p0 = jax.tree.map(np.asarray, cpg.default_params())  # one walk's parameter shapes
@@ -83,11 +109,25 @@ class MJXBackend(Backend):
 
         return jax.jit(jax.vmap(chunk, in_axes=(0, 0, 0, None)), out_shardings=self.sharding)
 
-    def _compile(self, slots: int):
-        """The chunk program for `slots` walks, compiled ahead of time (or read from the cache)."""
-        p = self.place(jax.tree.map(lambda a: np.zeros((slots, *a.shape), a.dtype), self._p0))
-        fresh = self.place(np.zeros(slots, bool))
-        return self._jit.lower(p, self.blank(slots), fresh, self._horizon).compile()
+    def _compile(self, slots: int) -> programs.StoredProgram:
+        """The chunk program for `slots` walks, compiled ahead of time.
+
+        Traced once per machine and kept (`mjxcpg/programs.py`); later processes read it back
+        and compile it, a hit in JAX's persistent cache, without tracing `mjx.step`.
+        """
+        p = jax.tree.map(lambda a: np.zeros((slots, *a.shape), a.dtype), self._p0)
+        state = jax.tree.map(lambda a: np.broadcast_to(a, (slots, *a.shape)), self._start_host)
+        args = (p, state, np.zeros(slots, bool), self._horizon)
+        replicated = NamedSharding(self.sharding.mesh, PartitionSpec())
+        shardings = [self.sharding if np.ndim(a) else replicated for a in jax.tree.leaves(args)]
+        out_tree = jax.tree.structure((state, WalkResult(*[0] * len(rollout.FIELDS))))
+        # the horizon is a traced argument: every horizon shares the program
+        walk = dataclasses.replace(self.cfg, horizon=1)
+        parts = (self._model_bytes, walk, self.n_sub, self.chunk, slots)
+        prog = programs.StoredProgram(
+            self._jit, args, shardings, self.sharding, out_tree, "mjx-chunk", parts
+        )
+        return prog.compile()
 
     def compile_pools(self, pools) -> None:
         """Compile the chunk programs of these pool sizes, side by side (one thread each).
@@ -102,6 +142,11 @@ class MJXBackend(Backend):
         elif todo:
             with ThreadPoolExecutor(len(todo)) as ex:
                 self.programs.update(zip(todo, ex.map(self._compile, todo), strict=True))
+
+    def prepare(self, sizes) -> None:
+        """The pools these batch sizes start in, and the smaller ones their tails finish in."""
+        top = max((start_pool(n, self.buckets) for n in sizes), default=0)
+        self.compile_pools(b for b in self.buckets if b <= top)
 
     def program(self, slots: int):
         """The compiled chunk program of `slots` walks."""
@@ -123,8 +168,8 @@ class MJXBackend(Backend):
         distributed.check_same(params)  # several processes: all must walk the same batch
         n = len(params.kf)
         out = WalkResult.empty(n)
-        slots = bucket_size(n, self.buckets)
-        self.compile_pools(b for b in self.buckets if b <= slots)  # the tail may need the smaller
+        slots = start_pool(n, self.buckets)
+        self.prepare([n])  # the tail may need the smaller pools
         who = np.full(slots, -1)  # candidate walking in each slot, -1: none
         p = _rows(params, np.zeros(slots, int))  # host copy of the slots' parameters
         state = self.blank(slots)
@@ -168,7 +213,7 @@ class MJXBackend(Backend):
                 who[ended] = -1
 
     def runs_at(self, n: int) -> int:
-        return bucket_size(n, self.buckets)
+        return start_pool(n, self.buckets)
 
     def ceiling(self, batch: int, repeats: int = 3) -> float:
         """A bare `lax.scan` of `mjx.step`, vmapped and sharded as the walks are."""

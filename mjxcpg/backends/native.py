@@ -50,6 +50,19 @@ class NativeBackend(Backend):
     def walk(self, params: CPGParams) -> WalkResult:
         return self._walk(params)
 
+    def prepare(self, sizes) -> None:
+        """The jitted CPG step at each padded batch size (the physics needs no compile)."""
+        p0 = jax.tree.map(np.asarray, cpg.default_params())
+        for b in sorted({self._padded(n) for n in sizes}):
+            params = jax.tree.map(lambda a: np.broadcast_to(a, (b, *a.shape)), p0)  # noqa: B023
+            state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))
+            jax.block_until_ready(self._control(params, state, np.zeros((b, 2), np.float32), 0))
+
+    @staticmethod
+    def _padded(n: int) -> int:
+        """The batch size the CPG program runs for n walks: a few buckets, larger batches as is."""
+        return bucket_size(n, _CPG_BUCKETS) if n <= _CPG_BUCKETS[-1] else n
+
     def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
         frames: list = []
         out = self._walk(params, record=frames)
@@ -86,8 +99,7 @@ class NativeBackend(Backend):
         `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations.
         """
         n = len(params.kf)
-        # the CPG program compiles per padded size: a few buckets, larger batches as is
-        b = bucket_size(n, _CPG_BUCKETS) if n <= _CPG_BUCKETS[-1] else n
+        b = self._padded(n)  # the CPG program compiles per padded size
         pad = np.concatenate([np.arange(n), np.zeros(b - n, int)])
         params = jax.tree.map(lambda a: np.asarray(a)[pad], params)
         cpg_state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))

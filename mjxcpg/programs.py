@@ -1,0 +1,192 @@
+"""Traced MJX programs kept across processes, so a warm start skips tracing `mjx.step`.
+
+JAX's persistent cache (`cache.py`) stores compiled executables, but it is consulted only after a
+function has been traced and lowered: the key is a hash of the lowered module. For the MJX chunk
+program that trace is most of a warm start (6-8 s of Python per pool size on 2 cores, against
+well under a second to load the executable; docs/speed.md). So the traced, lowered program is
+kept too, as `jax.export`'s serialised StableHLO:
+
+- the first process traces the program once per pool size, exports it and writes it to
+  `program_dir()`; it then compiles the exported module, which JAX's cache stores as usual;
+- later processes read the module back (milliseconds), compile it (a hit in JAX's cache), and
+  never trace `mjx.step`.
+
+Running the exported module is running the same program: tests/test_programs.py checks it bit
+for bit against the plain `jit`. A stored program is found by a key that names everything the
+program is made from: the name and arguments its caller gives (for the MJX backend the MuJoCo
+model's bytes, the walk settings, pool size and chunk length), the argument shapes and
+shardings, the devices, the jax, jaxlib and MuJoCo versions and a hash of this package's source,
+so an edit to any module or an upgrade traces afresh instead of running a stale program. An
+unreadable or corrupt file is traced again and rewritten; a directory that cannot be written
+costs the saving, not the run. `MJXCPG_PROGRAM_DIR` moves the store, and `MJXCPG_PROGRAM_DIR=off`
+turns it off.
+
+The exported module takes and returns flat lists of arrays (serialising MJX's PyTree classes is
+not needed that way); `StoredProgram` puts the caller's PyTrees back around it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import warnings
+from collections.abc import Sequence
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import export
+
+from mjxcpg import cache as jax_cache
+
+SUFFIX = ".jaxexport"
+_VERSIONED = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flatbuffers")
+
+
+def program_dir() -> Path | None:
+    """Where traced programs are kept: `MJXCPG_PROGRAM_DIR`, or beside JAX's cache; None if off."""
+    env = os.environ.get("MJXCPG_PROGRAM_DIR")
+    if env is not None and env.strip().lower() in ("", "off", "0", "none"):
+        return None
+    if env:
+        return Path(env)
+    return jax_cache.CACHE_ROOT.parent / "programs" / jax_cache.machine_key()
+
+
+@cache
+def source_hash() -> str:
+    """A hash of every Python file of this package: any edit retraces the stored programs."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _versions() -> str:
+    out = []
+    for dist in _VERSIONED:
+        try:
+            out.append(f"{dist}={metadata.version(dist)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{dist}=?")
+    return ",".join(out)
+
+
+def _spec(leaf, sharding) -> jax.ShapeDtypeStruct:
+    return jax.ShapeDtypeStruct(np.shape(leaf), np.asarray(leaf).dtype, sharding=sharding)
+
+
+def program_key(name: str, parts: Sequence, specs: Sequence[jax.ShapeDtypeStruct]) -> str:
+    """The stored program's file name: a hash of what the program is made from (module doc)."""
+    h = hashlib.sha256()
+    devices = [(d.platform, d.device_kind) for d in jax.devices()]
+    for part in (
+        name,
+        *parts,
+        [(s.shape, str(s.dtype), str(s.sharding)) for s in specs],
+        devices,
+        jax.process_count(),
+        bool(jax.config.jax_enable_x64),
+        _versions(),
+        source_hash(),
+    ):
+        h.update(part if isinstance(part, bytes) else repr(part).encode())
+        h.update(b"\0")
+    return f"{name}-{h.hexdigest()[:24]}"
+
+
+@cache
+def _lapack_ready() -> None:
+    """Load jaxlib's LAPACK kernels, as lowering any linear-algebra op does.
+
+    An exported module's LAPACK custom calls (MJX's Newton solver factorises with them) expect
+    the kernels jaxlib loads the first time it lowers a factorisation. A process that only runs
+    exported modules never lowers one, and its first call would jump into an unloaded kernel.
+    """
+    if jax.default_backend() == "cpu":
+        jax.jit(jnp.linalg.cholesky).lower(np.eye(2, dtype=np.float32))
+
+
+class StoredProgram:
+    """`fn` with PyTree arguments, traced once per key and kept on disk; call `.compile()` first.
+
+    fn: the function (taking `args`, returning a PyTree shaped like `out_tree`);
+    args: a tuple of example positional arguments (their shapes and dtypes are the program's);
+    in_shardings: one sharding per leaf of args; out_sharding: the sharding of every output;
+    out_tree: the output's PyTree structure (known to the caller without tracing);
+    name, parts: the program's name and what it is made from (hashed into its key).
+    """
+
+    def __init__(self, fn, args, in_shardings, out_sharding, out_tree, name, parts):
+        self.fn, self.out_tree, self.out_sharding = fn, out_tree, out_sharding
+        leaves, self.in_tree = jax.tree.flatten(args)
+        shardings = list(in_shardings)
+        if len(shardings) != len(leaves):
+            raise ValueError(f"{len(shardings)} shardings for {len(leaves)} argument leaves")
+        # Arrays with no elements (MJX keeps some, e.g. an empty contact list) are not
+        # arguments of the program: they carry no data, and XLA does not keep their sharding.
+        self.empty = [np.size(a) == 0 for a in leaves]
+        self._zeros = [(np.shape(a), np.asarray(a).dtype) for a in leaves]
+        self.in_shardings = [s for s, e in zip(shardings, self.empty, strict=True) if not e]
+        self.specs = [
+            _spec(a, s) for a, s, e in zip(leaves, shardings, self.empty, strict=True) if not e
+        ]
+        self.key = program_key(name, parts, self.specs)
+        self.traced = False  # whether this process traced it (false: read from the store)
+        self._compiled = None
+
+    def _export(self) -> export.Exported:
+        in_tree, out_tree = self.in_tree, self.out_tree
+
+        def flat(*given):
+            given = iter(given)
+            leaves = [
+                jnp.zeros(*z) if e else next(given)
+                for z, e in zip(self._zeros, self.empty, strict=True)
+            ]
+            out = self.fn(*jax.tree.unflatten(in_tree, leaves))
+            got = jax.tree.structure(out)
+            if got != out_tree:
+                raise TypeError(f"{self.key}: output {got} is not the declared {out_tree}")
+            return jax.tree.leaves(out)
+
+        f = jax.jit(flat, in_shardings=self.in_shardings, out_shardings=self.out_sharding)
+        self.traced = True
+        return export.export(f)(*self.specs)
+
+    def exported(self) -> export.Exported:
+        """The exported program: read from the store, or traced (and stored)."""
+        where = program_dir()
+        path = where / (self.key + SUFFIX) if where is not None else None
+        if path is not None and path.is_file():
+            try:
+                return export.deserialize(bytearray(path.read_bytes()))
+            except Exception as e:  # noqa: BLE001  (a torn or foreign file: trace it again)
+                warnings.warn(f"retracing {path.name}: unreadable ({e})", stacklevel=2)
+        exp = self._export()
+        if path is not None:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_bytes(exp.serialize())
+                tmp.replace(path)  # atomic: a reader sees the whole file or none
+            except OSError as e:
+                warnings.warn(f"could not store {path} ({e}): traced again next time", stacklevel=2)
+        return exp
+
+    def compile(self) -> StoredProgram:
+        """Compile (JAX's persistent cache answers when it holds this module). Returns self."""
+        if self._compiled is None:
+            exp = self.exported()
+            _lapack_ready()
+            self._compiled = jax.jit(exp.call).lower(*self.specs).compile()
+        return self
+
+    def __call__(self, *args):
+        leaves = [a for a, e in zip(jax.tree.leaves(args), self.empty, strict=True) if not e]
+        return jax.tree.unflatten(self.out_tree, self.compile()._compiled(*leaves))

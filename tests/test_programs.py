@@ -1,0 +1,144 @@
+"""Stored programs (mjxcpg/programs.py): traced once, read back in later processes, same results."""
+
+import subprocess
+import sys
+import textwrap
+
+import jax
+import numpy as np
+import pytest
+
+from mjxcpg import programs
+from mjxcpg.devices import batch_sharding
+
+# A small program with PyTree arguments and MJX's LAPACK calls (Cholesky, triangular solve),
+# stored under the directory given as argv[1]; prints whether it traced, and its result.
+SCRIPT = textwrap.dedent(
+    """
+    import sys, warnings
+    import jax, jax.numpy as jnp, numpy as np
+    from mjxcpg import programs
+    from mjxcpg.devices import batch_sharding
+
+    def fn(args):
+        a, b = args["a"], args["b"]
+        m = a @ jnp.swapaxes(a, -1, -2) + 4 * jnp.eye(3)
+        low = jnp.linalg.cholesky(m)
+        return {"x": jax.scipy.linalg.solve_triangular(low, b[..., None], lower=True)[..., 0],
+                "s": jnp.sum(m, axis=(-1, -2))}
+
+    rng = np.random.default_rng(0)
+    args = {"a": rng.normal(size=(4, 3, 3)).astype(np.float32),
+            "b": rng.normal(size=(4, 3)).astype(np.float32)}
+    sh = batch_sharding()
+    out_tree = jax.tree.structure({"x": 0, "s": 0})
+    prog = programs.StoredProgram(fn, (args,), [sh, sh], sh, out_tree, "test-prog", ("v1",))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = prog(args)
+    for w in caught:
+        print("WARN", w.message)
+    print("TRACED", prog.traced)
+    print("KEY", prog.key)
+    print("OUT", np.asarray(out["x"]).tobytes().hex(), np.asarray(out["s"]).tobytes().hex())
+    """
+)
+
+
+def run(store, env_extra=None):
+    import os
+
+    env = {**os.environ, "MJXCPG_PROGRAM_DIR": str(store), **(env_extra or {})}
+    res = subprocess.run(
+        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = dict(ln.split(" ", 1) for ln in res.stdout.splitlines() if " " in ln)
+    warns = [ln for ln in res.stdout.splitlines() if ln.startswith("WARN")]
+    return lines, warns
+
+
+def test_a_later_process_runs_the_stored_program_without_tracing(tmp_path):
+    first, _ = run(tmp_path)
+    assert first["TRACED"] == "True"
+    assert len(list(tmp_path.glob("*" + programs.SUFFIX))) == 1
+    # a new process: reads the module, runs its LAPACK calls without ever lowering one itself
+    second, warns = run(tmp_path)
+    assert second["TRACED"] == "False"
+    assert second["OUT"] == first["OUT"] and second["KEY"] == first["KEY"]
+    assert warns == []
+
+
+def test_a_corrupt_stored_program_is_traced_again(tmp_path):
+    first, _ = run(tmp_path)
+    (path,) = tmp_path.glob("*" + programs.SUFFIX)
+    path.write_bytes(b"not a program")
+    again, warns = run(tmp_path)
+    assert again["TRACED"] == "True" and again["OUT"] == first["OUT"]
+    assert any("unreadable" in w for w in warns)
+    assert path.read_bytes() != b"not a program"  # rewritten
+
+
+def test_an_unwritable_store_costs_the_saving_not_the_run(tmp_path):
+    blocker = tmp_path / "store"
+    blocker.write_text("a file where the directory should be")
+    out, warns = run(blocker / "sub")
+    assert out["TRACED"] == "True"
+    assert any("could not store" in w for w in warns)
+
+
+def test_the_store_can_be_turned_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJXCPG_PROGRAM_DIR", "off")
+    assert programs.program_dir() is None
+    monkeypatch.setenv("MJXCPG_PROGRAM_DIR", str(tmp_path))
+    assert programs.program_dir() == tmp_path
+
+
+def test_the_key_names_the_parts_the_shapes_and_the_shardings():
+    sh = batch_sharding()
+    tree = jax.tree.structure(0)
+
+    def key(parts, n, name="p", sharding=sh):
+        args = np.zeros((n, 3), np.float32)
+        return programs.StoredProgram(lambda a: a, (args,), [sharding], sh, tree, name, parts).key
+
+    assert key(("a",), 4) == key(("a",), 4)
+    assert key(("a",), 4) != key(("b",), 4)
+    assert key(("a",), 4) != key(("a",), 8)
+    assert key(("a",), 4) != key(("a",), 4, name="q")
+    one = jax.sharding.SingleDeviceSharding(jax.devices()[0])
+    assert key(("a",), 4) != key(("a",), 4, sharding=one)
+
+
+def test_a_wrong_declared_output_structure_is_named(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJXCPG_PROGRAM_DIR", str(tmp_path))
+    sh = batch_sharding()
+    args = np.zeros((2, 3), np.float32)
+    prog = programs.StoredProgram(
+        lambda a: (a, a), (args,), [sh], sh, jax.tree.structure(0), "bad-tree", ()
+    )
+    with pytest.raises(TypeError, match="is not the declared"):
+        prog.compile()
+
+
+def test_the_mjx_chunk_program_equals_the_plain_jit_bit_for_bit(space):
+    """The stored chunk program of the MJX backend against `jit` of the same function."""
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.rollout import WalkConfig
+
+    ev = Evaluator(space=space, backend="mjx", cfg=WalkConfig(horizon=30), buckets=(4,), chunk=20)
+    impl = ev.impl
+    x = space.sample(np.random.default_rng(3), 4)
+    p = impl.place(ev._params(x))
+    fresh = impl.place(np.ones(4, bool))
+    state = impl.blank(4)
+    stored = impl.program(4)
+    a = stored(p, state, fresh, impl._horizon)
+    b = impl._jit(p, state, fresh, impl._horizon)
+    a, b = jax.tree.leaves(a), jax.tree.leaves(b)
+    assert len(a) == len(b)
+    for u, v in zip(a, b, strict=True):
+        assert np.array_equal(np.asarray(u), np.asarray(v), equal_nan=True)
+    # and the walks it scores are real walks: some steps taken, every result finite
+    steps = np.asarray(a[-3])  # WalkResult leaves end with steps, dx, dy
+    assert steps.min() >= 1 and np.isfinite(np.asarray(a[-6])).all()
