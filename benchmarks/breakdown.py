@@ -1,20 +1,31 @@
-"""Where an MJX walk's time goes: physics, CPG and fall logic, empty slots, host syncs.
+"""Where an MJX walk's time goes: physics, pool width, idle slots, and the rollout machinery.
 
     python benchmarks/breakdown.py --n 300 --workload uniform
 
-Times one `Evaluator(backend="mjx")` call, then splits it with three measurements made in the
-same process: the bare `mjx.step` rate at the pool's size (physics), the chunk program run back
-to back without the host in between (physics + CPG/fall logic + scoring), and the call's wall
-time (all of it, host syncs and refills included). Slot-steps that walk nobody (a fallen or
-finished robot waiting for the chunk's end, or an empty slot once the queue is drained) are
-physics spent on no walk. The old bucketed evaluator's slot-steps are counted from the same
-walks' fall steps (buckets 8/32/128/512, chunks of 50) for comparison.
+Times one warm `Evaluator(backend="mjx")` call, then splits its wall time with measurements made
+in the same process, for every pool the call ran in (the batch starts in one pool and its last
+walks are carried down into narrower ones, `mjxcpg/backends/mjx.py`): the bare `mjx.step` rate
+from walking states (`bench.walking_states`) at each pool's width and at the batch's own width
+n, and the call's wall time. The rows add up to the wall time:
+
+- physics of walked steps, at the bare rate of batch n: what the ceiling allows;
+- pool width: the same walked steps at the narrower pools' bare rates instead;
+- idle slot-steps: physics spent on slots that walk nobody (a walk that ended inside its
+  chunk, a frozen or empty slot once the queue is drained), at the pool's bare rate;
+- the rest: CPG, fall logic, scoring, host syncs and refills (what the rollout machinery adds).
+
+Separately, each pool's chunk program is run back to back from walking states, every slot
+walking, against the bare step at its width: the machinery's cost with the host out of the way.
+The bucketed evaluator's slot-steps (buckets 8/32/128/512, chunks of 50, before the pools) are
+counted from the same walks' lengths for comparison.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 from mjxcpg.devices import use_cpu_cores
 
@@ -23,8 +34,9 @@ use_cpu_cores()
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mjxcpg import cache  # noqa: E402
 from mjxcpg.backends.base import bucket_size  # noqa: E402
-from mjxcpg.bench import survivors  # noqa: E402
+from mjxcpg.bench import survivors, walking_states  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
 from mjxcpg.space import SearchSpace  # noqa: E402
 
@@ -44,12 +56,34 @@ def old_slot_steps(steps: np.ndarray, horizon: int, buckets=(8, 32, 128, 512), c
     return total
 
 
+def chunk_time(impl, ev, x, slots: int, repeats: int) -> float:
+    """Seconds per chunk of the `slots` program run back to back, every slot walking."""
+    run = impl.program(slots)
+    p = impl.place(ev._params(x[np.arange(slots) % len(x)]))
+    s0, h = impl.blank(slots), impl._horizon
+    fresh, going = impl.place(np.ones(slots, bool)), impl.place(np.zeros(slots, bool))
+    s, r = run(p, s0, fresh, h)
+    for _ in range(14):  # on to 150 control steps: past the blend, into the gait
+        s, r = run(p, s, going, h)
+    jax.block_until_ready(r)
+    times = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        for _ in range(5):
+            s, r = run(p, s, going, h)
+        jax.block_until_ready(r)
+        times.append((time.perf_counter() - t0) / 5)
+    return float(np.median(times))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=300)
     ap.add_argument("--workload", choices=("uniform", "survivors"), default="uniform")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", help="also write the rows as JSON here")
     args = ap.parse_args()
+    cache.configure()
     space = SearchSpace.default()
     rng = np.random.default_rng(0)
     if args.workload == "uniform":
@@ -59,7 +93,7 @@ def main():
         x = pool[rng.integers(0, len(pool), args.n)]
     ev = Evaluator(space=space, backend="mjx")
     impl = ev.impl
-    ev(x)  # compile
+    impl.prepare([args.n])
     walls = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
@@ -67,47 +101,67 @@ def main():
         walls.append(time.perf_counter() - t0)
     wall = float(np.median(walls))
     st = impl.stats
-    slots = impl.runs_at(len(x))
-    chunks, k, n_sub = st["chunks"], impl.chunk, impl.n_sub
-    ceiling = impl.ceiling(slots, args.repeats)  # physics steps/s at the pool's size
-    # the chunk program alone, back to back: every slot walking (fresh), no host work between
-    run = impl.program(slots)
-    p = impl.place(jax.tree.map(lambda a: np.asarray(a)[:1].repeat(slots, 0), ev._params(x)))
-    s0, fresh, h = impl.blank(slots), impl.place(np.ones(slots, bool)), impl._horizon
-    jax.block_until_ready(run(p, s0, fresh, h))
-
-    def chained(m=10):
-        s = s0
-        for _ in range(m):
-            s, r = run(p, s, fresh, h)
-        jax.block_until_ready(r)
-
-    t0 = time.perf_counter()
-    chained()
-    t_prog = (time.perf_counter() - t0) / 10
-    slot_steps = st["slot_steps"]
+    k, n_sub = impl.chunk, impl.n_sub
+    seeds = x if args.workload == "survivors" else walkers()
+    states = walking_states(space, seeds)
+    widths = sorted({args.n, *st["pools"]})
+    ceiling = {b: impl.ceiling(b, args.repeats, states=states) for b in widths}
     walked = st["walked"]
-    t_walk = walked * n_sub / ceiling
-    t_idle = (slot_steps - walked) * n_sub / ceiling
-    # chunks run in the smaller tail pool are counted at the main pool's cost per slot-step
-    t_prog_all = t_prog * slot_steps / (slots * k)
-    t_logic = t_prog_all - slot_steps * n_sub / ceiling
-    t_host = wall - t_prog_all
+    ideal = walked * n_sub / ceiling[args.n]
+    width = idle = 0.0
+    machinery = {}
+    for b, ps in st["pools"].items():
+        width += ps["walked"] * n_sub * (1 / ceiling[b] - 1 / ceiling[args.n])
+        idle += (ps["chunks"] * b * k - ps["walked"]) * n_sub / ceiling[b]
+        t_chunk = chunk_time(impl, ev, seeds, b, args.repeats)
+        machinery[b] = (b * k * n_sub / ceiling[b]) / t_chunk  # bare physics / chunk program
+    rest = wall - ideal - width - idle
     old = old_slot_steps(res.steps, ev.cfg.horizon)
-    print(f"{args.workload} n={args.n}: wall {wall:.2f} s, {chunks} chunks of {k} steps x {slots}")
-    print(f"  bare mjx.step at {slots}: {ceiling / 1e3:.1f}k steps/s")
-    for name, t in [
-        ("physics of walked steps", t_walk),
-        ("physics of idle slot-steps", t_idle),
-        ("CPG, fall logic, scoring", t_logic),
-        ("host syncs and refills", t_host),
-    ]:
-        print(f"  {name:28s} {t:7.2f} s  {t / wall:5.0%}")
-    print(f"  rollout / bare step: {t_walk / wall:.2f}")
+    pools = ", ".join(f"{b}: {ps['chunks']}" for b, ps in sorted(st["pools"].items()))
+    print(f"{args.workload} n={args.n}: wall {wall:.2f} s; chunks of {k} steps per pool {pools}")
     print(
-        f"  slot-steps: {slot_steps} here ({walked / slot_steps:.0%} walked); the bucketed "
-        f"evaluator stepped {old} ({walked / old:.0%} walked)"
+        "  bare mjx.step from walking states: "
+        + ", ".join(f"{b}: {c / 1e3:.1f}k" for b, c in ceiling.items())
     )
+    rows = [
+        ("physics of walked steps at batch n", ideal),
+        ("pool width (narrower than n)", width),
+        ("physics of idle slot-steps", idle),
+        ("CPG, fall logic, scoring, host", rest),
+    ]
+    for name, t in rows:
+        print(f"  {name:36s} {t:7.2f} s  {t / wall:5.0%}")
+    print(f"  rollout / bare step at batch n: {ideal / wall:.2f}")
+    print(
+        "  chunk program back to back, every slot walking, vs its bare step: "
+        + ", ".join(f"{b} slots {m:.0%}" for b, m in sorted(machinery.items()))
+    )
+    print(
+        f"  slot-steps: {st['slot_steps']} here ({walked / st['slot_steps']:.0%} walked); the "
+        f"bucketed evaluator stepped {old} ({walked / old:.0%} walked)"
+    )
+    if args.out:
+        out = {
+            "workload": args.workload,
+            "n": args.n,
+            "wall_s": wall,
+            "pools": st["pools"],
+            "walking_ceiling_steps_per_s": ceiling,
+            "rows": dict(rows),
+            "rollout_over_bare": ideal / wall,
+            "chunk_program_over_bare": machinery,
+            "slot_steps": st["slot_steps"],
+            "walked": walked,
+            "bucketed_slot_steps": old,
+        }
+        with open(args.out, "w") as f:
+            json.dump(out, f, indent=2, default=str)
+
+
+def walkers() -> np.ndarray:
+    """The walking gaits kept in experiments/walkers.json: seeds of walking states."""
+    path = Path(__file__).parent.parent / "experiments" / "walkers.json"
+    return np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
 
 
 if __name__ == "__main__":

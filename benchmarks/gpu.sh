@@ -16,5 +16,7 @@ mkdir -p runs
   echo "CPU: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
   python -c "import jax; print('JAX devices:', jax.devices())"
   # mjx on the GPU and native on every CPU core, same process, same workloads
-  mjxcpg bench --backends mjx,native --sizes 1024,4096,16384 --repeats 3 --out runs/bench_gpu.json
+  # one timed call per size: a device session is 15 minutes, and native survivors at 16384 take
+  # minutes on 16 cores
+  mjxcpg bench --backends mjx,native --sizes 1024,4096,16384 --repeats 1 --out runs/bench_gpu.json
 } 2>&1 | tee runs/bench_gpu.txt

@@ -1,11 +1,12 @@
 """Time from process start to the first MJX result, cold and warm (a script, not a test).
 
-    python benchmarks/startup.py [--warm 3] [--n 8] [--horizon 10]
+    python benchmarks/startup.py [--warm 3] [--sizes 30,50] [--n 8] [--horizon 10]
 
 Each row is a new Python process, started the way a user starts `mjxcpg`: it imports the
-package, builds `Evaluator(backend="mjx")`, compiles every pool a comparison uses (the default
-CPU pools: a batch of 30, 50 or 300 starts in the wide one and finishes in the tail one), and
-walks `--n` robots for `--horizon` control steps. Rows:
+package, builds `Evaluator(backend="mjx")`, compiles every pool that batches of `--sizes` need
+(`Backend.prepare`; the default, the comparison's batches: GA's 30, random search's and BO's
+50, which all run in the 32-slot pool on a CPU), and walks `--n` robots for `--horizon` control
+steps. Rows:
 
 - cold: empty caches (a fresh JAX compilation cache and a fresh program store);
 - warm: the same caches again (medians of `--warm` processes);
@@ -31,6 +32,7 @@ from pathlib import Path
 CHILD = """
 import sys, time, json
 t0 = float(sys.argv[1]); n, horizon = int(sys.argv[2]), int(sys.argv[3])
+sizes = [int(s) for s in sys.argv[4].split(",")]
 now = lambda: time.time() - t0
 from mjxcpg.devices import use_cpu_cores
 use_cpu_cores()
@@ -44,17 +46,17 @@ t_import = now()
 space = SearchSpace.default()
 ev = Evaluator(space=space, backend="mjx", cfg=WalkConfig(horizon=horizon))
 t_init = now()
-ev.impl.compile_pools(ev.impl.buckets)
+ev.impl.prepare(sizes)
 t_pools = now()
 res = ev(space.sample(np.random.default_rng(0), n))
 t_first = now()
 traced = [p.traced for p in ev.impl.programs.values()]
 print("RESULT " + json.dumps({"import": t_import, "evaluator": t_init, "pools": t_pools,
-    "first_result": t_first, "pools_traced": traced, "pool_sizes": list(ev.impl.buckets)}))
+    "first_result": t_first, "pools_traced": traced, "pool_sizes": list(ev.impl.programs)}))
 """
 
 
-def child(cache_dir: Path, store: str, n: int, horizon: int) -> dict:
+def child(cache_dir: Path, store: str, args) -> dict:
     env = {
         **os.environ,
         "JAX_COMPILATION_CACHE_DIR": str(cache_dir),
@@ -62,7 +64,7 @@ def child(cache_dir: Path, store: str, n: int, horizon: int) -> dict:
     }
     t0 = time.time()
     out = subprocess.run(
-        [sys.executable, "-c", CHILD, repr(t0), str(n), str(horizon)],
+        [sys.executable, "-c", CHILD, repr(t0), str(args.n), str(args.horizon), args.sizes],
         capture_output=True,
         text=True,
         env=env,
@@ -76,6 +78,7 @@ def child(cache_dir: Path, store: str, n: int, horizon: int) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--warm", type=int, default=3, help="warm processes per row (median)")
+    ap.add_argument("--sizes", default="30,50", help="batch sizes whose pools are compiled")
     ap.add_argument("--n", type=int, default=8, help="walks in the first call")
     ap.add_argument("--horizon", type=int, default=10, help="control steps of the first call")
     ap.add_argument("--cache", type=Path, help="cache directory (default: a fresh temporary one)")
@@ -96,13 +99,16 @@ def main() -> int:
             flush=True,
         )
 
-    row("cold", [child(jax_dir, str(store), args.n, args.horizon)])
-    row("warm", [child(jax_dir, str(store), args.n, args.horizon) for _ in range(args.warm)])
-    row(
-        "warm, JAX's cache only",
-        [child(jax_dir, "off", args.n, args.horizon) for _ in range(args.warm)],
-    )
-    meta = {"n": args.n, "horizon": args.horizon, "cpus": os.cpu_count(), "load": os.getloadavg()}
+    row("cold", [child(jax_dir, str(store), args)])
+    row("warm", [child(jax_dir, str(store), args) for _ in range(args.warm)])
+    row("warm, JAX's cache only", [child(jax_dir, "off", args) for _ in range(args.warm)])
+    meta = {
+        "sizes": args.sizes,
+        "n": args.n,
+        "horizon": args.horizon,
+        "cpus": os.cpu_count(),
+        "load": os.getloadavg(),
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
     print(f"load average {meta['load'][0]:.1f}; wrote {args.out}")

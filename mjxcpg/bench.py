@@ -7,9 +7,12 @@ load. Every program the sizes need is compiled first (`Backend.prepare`, timed a
 apart), so each timed call only walks; medians of `--repeats` calls.
 
 Beside the rollouts it measures each engine's bare-step ceiling in the same run: a bare
-`lax.scan` of `mjx.step` from the stand pose, sharded over the devices, and `mujoco.batch` on all
-threads. A backend's rollout rate in physics steps per second (walked steps only, fallen robots
-not counted) over its ceiling is the share of the engine's speed the rollout machinery keeps.
+`lax.scan` of `mjx.step`, sharded over the devices, and `mujoco.batch` on all threads, each from
+the stand pose and from walking states (survivors after 1.5 s of their gait, controls held). A
+backend's rollout rate in physics steps per second (walked steps only, fallen robots not
+counted) over a ceiling is the share of the engine's speed the rollout machinery keeps; the
+walking ceiling is the fair one, because a walking robot's step costs MJX more than a standing
+one's (docs/speed.md).
 """
 
 from __future__ import annotations
@@ -33,6 +36,20 @@ def survivors(ev_native, space, n_pool: int = 4000, seed: int = 1) -> np.ndarray
     if len(keep) == 0:
         raise RuntimeError("no surviving parameter sets found for the survivor workload")
     return keep
+
+
+# Control steps survivors walk (natively) before their states seed the walking ceiling: past the
+# 0.5 s blend into the gait, inside the first steps of the walk.
+WALKING_AFTER = 150
+
+
+def walking_states(space, pool: np.ndarray, n: int = 256) -> dict:
+    """Physics states of up to n survivors after `WALKING_AFTER` control steps (MuJoCo C)."""
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.rollout import WalkConfig
+
+    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=WALKING_AFTER))
+    return ev.impl.walking_states(ev._params(pool[:n]))
 
 
 def _time(ev, x, repeats):
@@ -66,6 +83,7 @@ def run_bench(args) -> int:
     evs = {b: Evaluator(space=space, backend=b) for b in backends}
     native = evs.get("native") or Evaluator(space=space, backend="native")
     pool = survivors(native, space)
+    walking = walking_states(space, pool)
     rng = np.random.default_rng(0)
     workloads = {
         "uniform": space.sample(rng, max(sizes)),
@@ -81,20 +99,39 @@ def run_bench(args) -> int:
         rows.append({"backend": b, "compile_s": compile_s})
         batches = sorted({*sizes, *(impl.runs_at(n) for n in sizes)})
         ceil = {n: impl.ceiling(n, args.repeats) for n in batches}
-        for n, c in ceil.items():
-            print(f"{b:6s} bare step  batch={n:5d}  {c / 1e3:7.1f}k steps/s", flush=True)
-            rows.append({"backend": b, "ceiling_batch": n, "ceiling_steps_per_s": c})
+        walk = {n: impl.ceiling(n, args.repeats, states=walking) for n in batches}
+        for n in batches:
+            print(
+                f"{b:6s} bare step  batch={n:5d}  {ceil[n] / 1e3:7.1f}k steps/s from the stand "
+                f"pose, {walk[n] / 1e3:7.1f}k from walking states",
+                flush=True,
+            )
+            rows.append(
+                {
+                    "backend": b,
+                    "ceiling_batch": n,
+                    "ceiling_steps_per_s": ceil[n],
+                    "walking_ceiling_steps_per_s": walk[n],
+                }
+            )
         for w, xs in workloads.items():
             for n in sizes:
                 r = _time(evs[b], xs[:n], args.repeats)
                 # the engine's best: its bare step at this batch or at the batch it really runs
                 best = max(ceil[n], ceil[impl.runs_at(n)])
-                r.update(backend=b, workload=w, of_ceiling=r["physics_steps_per_s"] / best)
+                best_walk = max(walk[n], walk[impl.runs_at(n)])
+                r.update(
+                    backend=b,
+                    workload=w,
+                    of_ceiling=r["physics_steps_per_s"] / best,
+                    of_walking_ceiling=r["physics_steps_per_s"] / best_walk,
+                )
                 rows.append(r)
                 print(
                     f"{b:6s} {w:9s} n={n:5d}  {r['rollouts_per_s']:8.1f} rollouts/s  "
-                    f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  "
-                    f"{r['of_ceiling']:4.0%} of bare step  fell {r['fell_fraction']:.0%}",
+                    f"{r['physics_steps_per_s'] / 1e3:7.1f}k steps/s  of bare step: "
+                    f"{r['of_ceiling']:4.0%} (stand), {r['of_walking_ceiling']:4.0%} (walking)  "
+                    f"fell {r['fell_fraction']:.0%}",
                     flush=True,
                 )
         rows.append(

@@ -152,12 +152,13 @@ def test_mjx_and_native_agree_on_falls_over_the_full_horizon(space):
 
 def test_no_recompile_after_the_first_call(mjx_short, params, caplog):
     """Every batch size runs the pools' programs compiled on the first call (jax.log_compiles)."""
-    mjx_short(params)  # warm: pools 4 and 16
+    mjx_short(np.concatenate([params, params, params]))  # warm: 18 walks start in 16, end in 4
     programs = dict(mjx_short.impl.programs)
     with jax.log_compiles(), caplog.at_level("DEBUG"):
         mjx_short(params[:3])
         mjx_short(params[1:2])
-        mjx_short(np.concatenate([params, params, params]))
+        mjx_short(params)
+        mjx_short(np.concatenate([params, params, params, params]))
     walks = [r for r in caplog.records if "Compiling" in r.getMessage() and "chunk" in str(r.args)]
     assert not walks  # (the host's small jnp ops on a new batch shape compile in milliseconds)
     assert mjx_short.impl.programs == programs
@@ -167,6 +168,27 @@ def test_bucket_sizes():
     assert bucket_size(1, (8, 32)) == 8
     assert bucket_size(9, (8, 32)) == 32
     assert bucket_size(100, (8, 32)) == 32  # larger batches are cut into slices of the largest
+
+
+def test_a_batch_starts_in_the_pool_it_fills_or_the_widest_it_overfills():
+    from mjxcpg.backends.mjx import CPU_SLOTS, MIN_FILL, start_pool
+
+    assert CPU_SLOTS == (32, 128, 512) and MIN_FILL == 0.75
+    # the comparison's batches (GA 30, random search and BO 50) all run in the 32-slot pool
+    assert [start_pool(n, CPU_SLOTS) for n in (1, 30, 32, 50, 95)] == [32] * 5
+    assert [start_pool(n, CPU_SLOTS) for n in (96, 128, 300, 383)] == [128] * 4
+    assert [start_pool(n, CPU_SLOTS) for n in (384, 512, 1200)] == [512] * 3
+
+
+def test_the_pools_bookkeeping_adds_up(mjx_short, space):
+    """Per-pool chunks and walked steps (what the bench and breakdown read) match the walks."""
+    x = space.sample(np.random.default_rng(5), 11)  # starts in 4 slots, refilled
+    res = mjx_short(x)
+    st = mjx_short.impl.stats
+    assert set(st["pools"]) <= set(BUCKETS)
+    assert sum(p["walked"] for p in st["pools"].values()) == st["walked"] == res.steps.sum()
+    assert st["slot_steps"] == sum(b * p["chunks"] * 20 for b, p in st["pools"].items())
+    assert st["walked"] <= st["slot_steps"]
 
 
 def test_more_rows_than_the_largest_bucket(mjx_short, space):

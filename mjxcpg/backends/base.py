@@ -22,7 +22,7 @@ def bucket_size(n: int, buckets: Sequence[int]) -> int:
 
 
 # Physics steps per bare-step measurement: long enough to swamp the call's dispatch.
-CEILING_STEPS = 40
+CEILING_STEPS = 100
 
 
 def median_time(fn, repeats: int) -> float:
@@ -75,8 +75,14 @@ class Backend:
         """The batch size the physics really steps for a call of n walks."""
         return n
 
-    def ceiling(self, batch: int, repeats: int = 3) -> float:
-        """Physics steps/s of the bare engine stepping `batch` robots from the stand pose."""
+    def ceiling(self, batch: int, repeats: int = 3, states: dict | None = None) -> float:
+        """Physics steps/s of the bare engine stepping `batch` robots, controls held.
+
+        From the stand pose, or from `states` (`WalkingStates`: qpos, qvel, act, ctrl rows,
+        reused round-robin), the states walks really pass through: a walking robot's step costs
+        MJX more than a standing one's (docs/speed.md), so only this ceiling says what share of
+        the engine a rollout keeps.
+        """
         raise NotImplementedError
 
     def perturbed(

@@ -175,7 +175,8 @@ class MJXBackend(Backend):
         state = self.blank(slots)
         fresh = np.zeros(slots, bool)
         queue = 0  # next candidate to start
-        chunks, slot_steps = 0, 0
+        last = np.zeros(slots, np.int64)  # each slot's steps after the previous chunk
+        pools = {}  # pool size -> [chunks run, control steps walked in them] (for the bench)
         while True:
             free = np.flatnonzero(who < 0)[: n - queue]
             if len(free):
@@ -187,9 +188,10 @@ class MJXBackend(Backend):
             busy = np.flatnonzero(who >= 0)
             if len(busy) == 0:
                 self.stats = {
-                    "chunks": chunks,
-                    "slot_steps": slot_steps,
+                    "chunks": sum(c for c, _ in pools.values()),
+                    "slot_steps": sum(b * c * self.chunk for b, (c, _) in pools.items()),
                     "walked": int(out.steps.sum()),
+                    "pools": {b: {"chunks": c, "walked": w} for b, (c, w) in pools.items()},
                 }
                 return out
             if queue == n and bucket_size(len(busy), self.buckets) < slots:
@@ -198,14 +200,17 @@ class MJXBackend(Backend):
                 slots = bucket_size(len(busy), self.buckets)
                 rows = np.concatenate([busy, np.repeat(busy[:1], slots - len(busy))])
                 state = self.place(_rows(distributed.to_host(state), rows))
-                p, fresh = _rows(p, rows), fresh[rows]
+                p, fresh, last = _rows(p, rows), fresh[rows], last[rows]
                 who = np.concatenate([who[busy], np.full(slots - len(busy), -1)])
-            chunks += 1
-            slot_steps += slots * self.chunk
             run = self.program(slots)
             state, res = run(self.place(p), state, self.place(fresh), self._horizon)
             # the one host sync per chunk: a few scalars per slot (from every process)
             res = distributed.to_host(res)
+            steps = np.asarray(res.steps, np.int64)
+            walked = int((steps - np.where(fresh, 0, last))[who >= 0].sum())
+            c, w = pools.get(slots, (0, 0))
+            pools[slots] = (c + 1, w + walked)
+            last = steps
             fresh[:] = False
             ended = (who >= 0) & (res.fell | (res.steps >= self.cfg.horizon))
             if ended.any():
@@ -215,7 +220,7 @@ class MJXBackend(Backend):
     def runs_at(self, n: int) -> int:
         return start_pool(n, self.buckets)
 
-    def ceiling(self, batch: int, repeats: int = 3) -> float:
+    def ceiling(self, batch: int, repeats: int = 3, states: dict | None = None) -> float:
         """A bare `lax.scan` of `mjx.step`, vmapped and sharded as the walks are."""
         ndev = jax.device_count()
         batch = ndev * -(-batch // ndev)
@@ -225,9 +230,24 @@ class MJXBackend(Backend):
             return jax.lax.scan(lambda d, _: (mjx.step(mx, d), None), d, None, CEILING_STEPS)[0]
 
         f = jax.jit(jax.vmap(scan))
-        d = self.place(self.blank(batch).data)
+        if states is None:
+            d = self.place(self.blank(batch).data)
+        else:
+            d = self.place(self._mjx_states(states, batch))
         jax.block_until_ready(f(d))  # compile
         return batch * CEILING_STEPS / median_time(lambda: jax.block_until_ready(f(d)), repeats)
+
+    def _mjx_states(self, states: dict, batch: int) -> mjx.Data:
+        """MJX data of `batch` robots at the given states (rows reused round-robin), on the host."""
+        m, d = self.model, mujoco.MjData(self.model)
+        rows = []
+        for i in range(batch):
+            j = i % len(states["qpos"])
+            for f in ("qpos", "qvel", "act", "ctrl"):
+                getattr(d, f)[:] = states[f][j]
+            mujoco.mj_forward(m, d)
+            rows.append(jax.tree.map(np.asarray, mjx.put_data(m, d)))
+        return jax.tree.map(lambda *a: np.stack(a), *rows)
 
     def trace(self, params: CPGParams) -> tuple[WalkResult, np.ndarray, np.ndarray]:
         """One walk in a single scan that keeps its trajectory."""

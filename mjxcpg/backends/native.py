@@ -70,17 +70,28 @@ class NativeBackend(Backend):
         target = np.stack([f[1][0] for f in frames])
         return out, qpos, target
 
-    def ceiling(self, batch: int, repeats: int = 3) -> float:
+    def ceiling(self, batch: int, repeats: int = 3, states: dict | None = None) -> float:
         """`mujoco.batch` on all threads, every robot stepped, no controller between steps."""
         m = self.model
         sim = mujoco.batch.Batch(m, batch, nthread=self.nthread)
+        rows = None if states is None else np.arange(batch) % len(states["qpos"])
 
         def run():
             sim.reset(keyframe=m.key(C.STAND_KEYFRAME).id)
+            if rows is not None:
+                for f in ("qpos", "qvel", "act", "ctrl"):
+                    sim.bind(f)[...] = states[f][rows]
+                sim.forward()
             sim.step(None, nstep=CEILING_STEPS)
 
         run()
         return batch * CEILING_STEPS / median_time(run, repeats)
+
+    def walking_states(self, params: CPGParams) -> dict:
+        """Each walk's physics state (qpos, qvel, act, ctrl) after this backend's horizon."""
+        final: dict = {}
+        self._walk(params, final=final)
+        return final
 
     def perturbed(self, params, fields, qpos_noise=None) -> WalkResult:
         """`mujoco.batch` keeps per-walk model fields, so the N walks run as one batched call."""
@@ -91,12 +102,14 @@ class NativeBackend(Backend):
         params: CPGParams,
         record: list | None = None,
         fields: dict[str, np.ndarray] | None = None,
+        final: dict | None = None,
         qpos_noise: np.ndarray | None = None,
     ) -> WalkResult:
         """Walk on MuJoCo C; with `record`, append (qpos (n, nq), targets (n, 12)) per step.
 
         `fields` gives model fields per walk ({"geom_friction": (n, ngeom, 3), ...}) and
-        `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations.
+        `qpos_noise` (n, nq) is added to the stand pose: the robustness re-check's perturbations;
+        `final`, a dict, receives the walks' last physics states.
         """
         n = len(params.kf)
         b = self._padded(n)  # the CPG program compiles per padded size
@@ -137,6 +150,8 @@ class NativeBackend(Backend):
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
         alive, diverged, steps = w.alive, w.diverged, w.steps
+        if final is not None:  # the walks' last states (`walking_states`)
+            final.update({f: sim.bind(f).copy() for f in ("qpos", "qvel", "act", "ctrl")})
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
         xy = reward.feet_midpoint(site_xpos, sites)
         return rollout.result(xy, xy0, ~alive, diverged, steps)
