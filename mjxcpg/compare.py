@@ -42,7 +42,7 @@ import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, line_label, short_label
+from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, final_counts, line_label, short_label
 
 CONFIG_FILE = "config.json"
 
@@ -465,10 +465,10 @@ def load_rewards(
 
 
 def _counts_at(rewards: dict[str, list[np.ndarray]], cp: int, line: float):
-    """Per algorithm, the count >= `line` within the first `cp` evaluations of each seed that
-    has made them."""
+    """Per algorithm, the count at `line` (>= a line >= 0, falls below a negative one:
+    `metrics.counts_at_lines`) within the first `cp` evaluations of each seed that has made them."""
     return {
-        algo: [int(np.sum(r[:cp] >= line)) for r in runs if len(r) >= cp]
+        algo: [final_counts(r[:cp], [line])[line] for r in runs if len(r) >= cp]
         for algo, runs in rewards.items()
     }
 

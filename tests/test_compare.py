@@ -194,6 +194,18 @@ def test_the_table_gives_median_and_quartiles_and_the_rank_tests_cover_every_pai
     assert list(csv.DictReader(open(tmp_path / "cmp" / "rank_tests.csv")))[0]["method"]
 
 
+def test_the_fall_line_counts_falls_and_the_others_count_sets_reaching_them():
+    """-0.1 counts rewards below it (a failed, non-finite walk is a fall), 0.07 and 0.1 the
+    rewards at or above them, as `metrics.counts_at_lines` and the progress lines do."""
+    from mjxcpg.compare import count_table
+
+    r = np.array([-0.5, -0.2, np.nan, -0.1, 0.0, 0.08, 0.1, 0.3])
+    cfg = CompareConfig(algos=["random"], seeds=1, budget=8, checkpoints=[4, 8])
+    rows = {(x["evaluations"], x["line"]): x["median"] for x in count_table({"random": [r]}, cfg)}
+    assert rows[(4, -0.1)] == 3 and rows[(8, -0.1)] == 3  # -0.5, -0.2 and the NaN
+    assert rows[(8, 0.07)] == 3 and rows[(8, 0.1)] == 2 and rows[(4, 0.07)] == 0
+
+
 def test_shards_cover_every_run_once_and_spread_each_algorithm():
     cfg = CompareConfig(algos=("random", "ga", "bo"), seeds=10, budget=1200)
     shards = [shard_runs(cfg, Shard(k, 3)) for k in (1, 2, 3)]
