@@ -1,8 +1,8 @@
 """The batch evaluator: N parameter sets in, N walks' results out.
 
 It validates the parameter sets, turns them into CPG parameters and hands them to a physics
-backend looked up by name in `mjxcpg.backends.REGISTRY` (MJX: buckets, sharding, survivor
-chunks; native: MuJoCo C through `mujoco.batch`). Each candidate's walk is independent of the
+backend looked up by name in `mjxcpg.backends.REGISTRY` (MJX: refilled pools of walk slots,
+sharded; native: MuJoCo C through `mujoco.batch`). Each candidate's walk is independent of the
 others in its batch: a candidate's result is the same alone or in a crowd.
 """
 
@@ -26,8 +26,9 @@ from mjxcpg.space import SearchSpace
 
 BACKENDS = tuple(backends.REGISTRY)
 
-# MJX walk-slot pool sizes (the smallest holding the batch, else the largest), each one compile;
-# None: the backend's choice for this host (one pool of 32 on a CPU, see backends/mjx.py).
+# MJX walk-slot pool sizes, each one compile (a batch starts in the smallest it fills to 75 %,
+# else the widest it overfills: `backends.mjx.start_pool`); None: the backend's choice for this
+# host (32, 128 and 512 on a CPU, see backends/mjx.py).
 DEFAULT_BUCKETS = None
 DEFAULT_CHUNK = 10  # MJX control steps between refills of the slots whose walks ended
 
