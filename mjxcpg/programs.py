@@ -47,7 +47,8 @@ _VERSIONED = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flatbuffers")
 
 
 def program_dir() -> Path | None:
-    """Where traced programs are kept: `MJXCPG_PROGRAM_DIR`, or beside JAX's cache; None if off."""
+    """Where traced programs are kept: `MJXCPG_PROGRAM_DIR`, else ~/.cache/mjxcpg/programs/<machine
+    key> (beside the default JAX cache); None when turned off."""
     env = os.environ.get("MJXCPG_PROGRAM_DIR")
     if env is not None and env.strip().lower() in ("", "off", "0", "none"):
         return None

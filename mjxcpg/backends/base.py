@@ -21,7 +21,8 @@ def bucket_size(n: int, buckets: Sequence[int]) -> int:
     return buckets[-1]
 
 
-# Physics steps per bare-step measurement: long enough to swamp the call's dispatch.
+# Physics steps per bare-step measurement: long enough to swamp the call's dispatch (40 left
+# single figures jumping by 2x between runs on the 2-core VM).
 CEILING_STEPS = 100
 
 
@@ -78,10 +79,10 @@ class Backend:
     def ceiling(self, batch: int, repeats: int = 3, states: dict | None = None) -> float:
         """Physics steps/s of the bare engine stepping `batch` robots, controls held.
 
-        From the stand pose, or from `states` (`WalkingStates`: qpos, qvel, act, ctrl rows,
-        reused round-robin), the states walks really pass through: a walking robot's step costs
-        MJX more than a standing one's (docs/speed.md), so only this ceiling says what share of
-        the engine a rollout keeps.
+        From the stand pose, or from `states` (a dict of qpos, qvel, act and ctrl rows, reused
+        round-robin: `bench.walking_states`), the states walks really pass through: a walking
+        robot's step costs MJX more than a standing one's (docs/speed.md), so only that ceiling
+        says what share of the engine a rollout keeps.
         """
         raise NotImplementedError
 

@@ -161,7 +161,7 @@ class MJXBackend(Backend):
     def blank(self, slots: int) -> rollout.WalkState:
         """`slots` walks at the stand pose, placed (each is restarted before it walks)."""
         return self.place(
-            jax.tree.map(lambda a: np.broadcast_to(a, (slots, *a.shape)), self._start)
+            jax.tree.map(lambda a: np.broadcast_to(a, (slots, *a.shape)), self._start_host)
         )
 
     def walk(self, params: CPGParams) -> WalkResult:
