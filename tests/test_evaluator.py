@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mjxcpg import reward
+from mjxcpg.backends.native import OPEN_LOOP_BLOCK
 from mjxcpg.evaluator import Evaluator, bucket_size
 from mjxcpg.robot import load_model
 from mjxcpg.rollout import WalkConfig
@@ -241,3 +242,38 @@ def test_trace_matches_the_batch_result(name, params, request):
         assert tr.result["reward"] == pytest.approx(res.reward[0], abs=1e-5)
         assert len(tr.qpos) == res.steps[0] + 1
         assert tr.targets.shape == (res.steps[0], 12)
+
+
+def test_native_open_loop_blocks_equal_targets_per_control_step(space):
+    """With the hip feedback off the native backend computes the CPG's targets a block at a
+    time; the walks are the same bit for bit as with one jitted CPG call per control step,
+    across block boundaries (a block of 7 in a 60-step horizon) and in the trace."""
+    x = np.concatenate([_standing_sets(space, 2), space.sample(np.random.default_rng(3), 6)])
+    ev = Evaluator(space=space, backend="native", cfg=SHORT)
+    assert ev.impl.block == min(OPEN_LOOP_BLOCK, SHORT.horizon)
+    out = {}
+    for block in (7, 0):  # 0: per control step
+        ev.impl.block = block
+        out[block] = (ev(x), ev.trace(x[2]))
+    (a, ta), (b, tb) = out[7], out[0]
+    assert not b.fell[:2].any() and b.fell.any()  # both kinds of walk are in the batch
+    for f in ("reward", "fell", "diverged", "steps", "dx", "dy"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    np.testing.assert_array_equal(ta.qpos, tb.qpos)
+    np.testing.assert_array_equal(ta.targets, tb.targets)
+
+
+def test_native_hip_feedback_walks_step_by_step(space):
+    """A row with hip feedback (k != 0) needs the measured angles each control step; the
+    backend takes the per-step path for the whole batch, so the k = 0 rows walk as before."""
+    from mjxcpg import cpg
+
+    x = space.sample(np.random.default_rng(4), 3)
+    ev = Evaluator(space=space, backend="native", cfg=SHORT)
+    p = jax.tree.map(np.asarray, space.cpg_params(x))
+    base = ev.impl.walk(p)
+    k = np.array([0.0, 0.0, 5.0], np.float32)
+    fed = ev.impl.walk(cpg.CPGParams(gain=p.gain, bias=p.bias, kf=p.kf, k=k))
+    for f in ("reward", "steps"):
+        np.testing.assert_array_equal(getattr(fed, f)[:2], getattr(base, f)[:2])
+    assert (fed.reward[2], fed.steps[2]) != (base.reward[2], base.steps[2])

@@ -7,6 +7,7 @@ steps. It is the reference for correctness (float64) and the fast CPU path.
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import mujoco
 import mujoco.batch
 import numpy as np
@@ -31,6 +32,11 @@ _BAD_WARNINGS = np.array(
 # Batch sizes the jitted CPG step is padded to (each a compile of about a second).
 _CPG_BUCKETS = (8, 32, 128, 512)
 
+# Control steps of CPG targets computed per jitted call when the hip feedback is off (k = 0 in
+# every row, the default): the CPG is then open loop, so one call yields the targets of a whole
+# block instead of one dispatch and one device-to-host copy per control step.
+OPEN_LOOP_BLOCK = 50
+
 
 class NativeBackend(Backend):
     """MuJoCo C on all cores via `mujoco.batch`, fallen robots skipped one by one."""
@@ -46,6 +52,15 @@ class NativeBackend(Backend):
                 in_axes=(0, 0, 0, None),
             )
         )
+        # Open-loop blocks on (block > 0) or off (0: targets per control step, the reference
+        # tests/test_evaluator.py holds the blocks to).
+        self.block = min(OPEN_LOOP_BLOCK, cfg.horizon)
+        self._block = jax.jit(
+            lambda p, s, t, length: jax.vmap(lambda p, s: _open_loop(p, s, t, length, ctl, cfg))(
+                p, s
+            ),
+            static_argnums=3,
+        )
 
     def walk(self, params: CPGParams) -> WalkResult:
         return self._walk(params)
@@ -57,6 +72,7 @@ class NativeBackend(Backend):
             params = jax.tree.map(lambda a: np.broadcast_to(a, (b, *a.shape)), p0)  # noqa: B023
             state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))
             jax.block_until_ready(self._control(params, state, np.zeros((b, 2), np.float32), 0))
+            jax.block_until_ready(self._block(params, state, 0, self.block))
 
     @staticmethod
     def _padded(n: int) -> int:
@@ -135,17 +151,26 @@ class NativeBackend(Backend):
             xy0 = np.broadcast_to(self.xy0, (n, 2))
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
-        # Per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop CPG
-        # targets, fallen robots cut at their falling step): measured against this loop in one
-        # process, 0.85x at 30 walks, 1.06-1.42x at 300-1200, and a blown-up walk could end one
-        # step later (docs/speed.md), so it was not kept.
+        # Physics per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop
+        # CPG targets, fallen robots cut at their falling step): measured against this loop in
+        # one process, 0.85x at 30 walks, 1.06-1.42x at 300-1200, and a blown-up walk could end
+        # one step later (docs/speed.md), so it was not kept. The CPG's targets come a block at
+        # a time when no row feeds the hip angles back (k = 0): the same numbers, bit for bit
+        # (tests/test_evaluator.py), without a jitted call per control step.
+        open_loop = self.block > 0 and not np.any(np.asarray(params.k))
         for t in range(self.cfg.horizon):
             if not w.alive.any():
                 break
-            hip = np.zeros((b, 2), np.float32)
-            hip[:n] = w.qpos[:, hip_adr]
-            cpg_state, target = self._control(params, cpg_state, hip, t)
-            target = np.asarray(target)  # one device-to-host copy per control step
+            if open_loop:
+                if t % self.block == 0:  # one call and one device-to-host copy per block
+                    cpg_state, block = self._block(params, cpg_state, t, self.block)
+                    block = np.asarray(block)
+                target = block[:, t % self.block]
+            else:
+                hip = np.zeros((b, 2), np.float32)
+                hip[:n] = w.qpos[:, hip_adr]
+                cpg_state, target = self._control(params, cpg_state, hip, t)
+                target = np.asarray(target)  # one device-to-host copy per control step
             w.step(np.flatnonzero(w.alive), target)
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
@@ -155,6 +180,17 @@ class NativeBackend(Backend):
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
         xy = reward.feet_midpoint(site_xpos, sites)
         return rollout.result(xy, xy0, ~alive, diverged, steps)
+
+
+def _open_loop(params, cpg_state, t0, length: int, ctl, cfg):
+    """`length` control steps of one walk's CPG from control step t0 with no hip feedback:
+    the state after them and the actuator targets (length, nu)."""
+    hip = jnp.zeros((2,), jnp.float32)
+
+    def body(s, i):
+        return rollout.control(params, s, hip, t0 + i, ctl, cfg)
+
+    return jax.lax.scan(body, cpg_state, jnp.arange(length))
 
 
 class _Walks:
