@@ -15,8 +15,10 @@ Running the exported module is running the same program: tests/test_programs.py 
 for bit against the plain `jit`. A stored program is found by a key that names everything the
 program is made from: the name and arguments its caller gives (for the MJX backend the MuJoCo
 model's bytes, the walk settings, pool size and chunk length), the argument shapes and
-shardings, the devices, the jax, jaxlib and MuJoCo versions and a hash of this package's source,
-so an edit to any module or an upgrade traces afresh instead of running a stale program. An
+shardings, the devices, the jax, jaxlib and MuJoCo versions and a hash of the package source the
+program is made from (the module that builds it and every package module it imports, found by
+reading their imports), so an edit to any of those or an upgrade traces afresh instead of running
+a stale program, while an edit elsewhere (BO, the CLI, the native backend) keeps the store. An
 unreadable or corrupt file is traced again and rewritten; a directory that cannot be written
 costs the saving, not the run. `MJXCPG_PROGRAM_DIR` moves the store, and `MJXCPG_PROGRAM_DIR=off`
 turns it off.
@@ -27,6 +29,7 @@ not needed that way); `StoredProgram` puts the caller's PyTrees back around it.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 import warnings
@@ -57,13 +60,59 @@ def program_dir() -> Path | None:
     return jax_cache.CACHE_ROOT.parent / "programs" / jax_cache.machine_key()
 
 
+PACKAGE_ROOT = Path(__file__).resolve().parent
+
+
+def _module_file(name: str) -> Path | None:
+    """The source file of package module `name` (dotted), or None when it names no module."""
+    parts = name.split(".")[1:]
+    rel = Path(*parts)
+    candidates = [PACKAGE_ROOT / rel / "__init__.py"]
+    if parts:
+        candidates.insert(0, (PACKAGE_ROOT / rel).with_suffix(".py"))
+    for f in candidates:
+        if f.is_file():
+            return f
+    return None
+
+
+def _package_imports(f: Path) -> set[str]:
+    """The package modules a source file imports (`import mjxcpg.x`, `from mjxcpg[.x] import y`)."""
+    out = set()
+    for node in ast.walk(ast.parse(f.read_bytes())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE_ROOT.name}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            if node.module.split(".")[0] == PACKAGE_ROOT.name:
+                out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+    return out
+
+
+def source_files(module: str | None = None) -> list[Path]:
+    """The package files a program built in `module` (dotted name) is made from: the module and
+    every package module it imports, transitively, with the `__init__` of each package on the
+    way (their bytes; what they import is not followed, so `mjxcpg.backends` registering the
+    native backend does not tie the MJX programs to it). None: every file of the package."""
+    if module is None or _module_file(module) is None:
+        return sorted(PACKAGE_ROOT.rglob("*.py"))
+    seen: set[Path] = set()
+    todo = [module]
+    while todo:
+        f = _module_file(todo.pop())
+        if f is None or f in seen:
+            continue
+        seen.add(f)
+        todo += sorted(_package_imports(f))
+    inits = {p / "__init__.py" for f in seen for p in f.parents if p.is_relative_to(PACKAGE_ROOT)}
+    return sorted(seen | {f for f in inits if f.is_file()})
+
+
 @cache
-def source_hash() -> str:
-    """A hash of every Python file of this package: any edit retraces the stored programs."""
-    root = Path(__file__).resolve().parent
+def source_hash(module: str | None = None) -> str:
+    """A hash of `source_files(module)`: an edit to any of them retraces the stored programs."""
     h = hashlib.sha256()
-    for f in sorted(root.rglob("*.py")):
-        h.update(f.relative_to(root).as_posix().encode())
+    for f in source_files(module):
+        h.update(f.relative_to(PACKAGE_ROOT).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()
 
@@ -82,7 +131,9 @@ def _spec(leaf, sharding) -> jax.ShapeDtypeStruct:
     return jax.ShapeDtypeStruct(np.shape(leaf), np.asarray(leaf).dtype, sharding=sharding)
 
 
-def program_key(name: str, parts: Sequence, specs: Sequence[jax.ShapeDtypeStruct]) -> str:
+def program_key(
+    name: str, parts: Sequence, specs: Sequence[jax.ShapeDtypeStruct], source: str | None = None
+) -> str:
     """The stored program's file name: a hash of what the program is made from (module doc)."""
     h = hashlib.sha256()
     devices = [(d.platform, d.device_kind) for d in jax.devices()]
@@ -94,7 +145,7 @@ def program_key(name: str, parts: Sequence, specs: Sequence[jax.ShapeDtypeStruct
         jax.process_count(),
         bool(jax.config.jax_enable_x64),
         _versions(),
-        source_hash(),
+        source_hash(source),
     ):
         h.update(part if isinstance(part, bytes) else repr(part).encode())
         h.update(b"\0")
@@ -120,10 +171,14 @@ class StoredProgram:
     args: a tuple of example positional arguments (their shapes and dtypes are the program's);
     in_shardings: one sharding per leaf of args; out_sharding: the sharding of every output;
     out_tree: the output's PyTree structure (known to the caller without tracing);
-    name, parts: the program's name and what it is made from (hashed into its key).
+    name, parts: the program's name and what it is made from (hashed into its key);
+    source: the package module (dotted name) that builds `fn`: the key hashes the files it is
+        made from (`source_files`); None hashes every file of the package.
     """
 
-    def __init__(self, fn, args, in_shardings, out_sharding, out_tree, name, parts):
+    def __init__(
+        self, fn, args, in_shardings, out_sharding, out_tree, name, parts, source=None
+    ):  # fmt: skip
         self.fn, self.out_tree, self.out_sharding = fn, out_tree, out_sharding
         leaves, self.in_tree = jax.tree.flatten(args)
         shardings = list(in_shardings)
@@ -137,7 +192,7 @@ class StoredProgram:
         self.specs = [
             _spec(a, s) for a, s, e in zip(leaves, shardings, self.empty, strict=True) if not e
         ]
-        self.key = program_key(name, parts, self.specs)
+        self.key = program_key(name, parts, self.specs, source)
         self.traced = False  # whether this process traced it (false: read from the store)
         self._compiled = None
 

@@ -142,3 +142,18 @@ def test_the_mjx_chunk_program_equals_the_plain_jit_bit_for_bit(space):
     # and the walks it scores are real walks: some steps taken, every result finite
     steps = np.asarray(a[-3])  # WalkResult leaves end with steps, dx, dy
     assert steps.min() >= 1 and np.isfinite(np.asarray(a[-6])).all()
+
+
+def test_the_mjx_programs_hash_the_modules_they_are_made_from_and_no_others():
+    """The MJX chunk's key hashes the backend and what it imports (rollout, CPG, reward, model
+    helpers), not BO, the CLI or the native backend: editing those keeps the stored programs."""
+    root = programs.PACKAGE_ROOT
+    files = {f.relative_to(root).as_posix() for f in programs.source_files("mjxcpg.backends.mjx")}
+    assert {"backends/mjx.py", "rollout.py", "cpg.py", "reward.py", "robot.py"} <= files
+    assert {"__init__.py", "backends/__init__.py", "programs.py"} <= files
+    assert not files & {"backends/native.py", "algorithms/bo.py", "cli.py", "compare.py"}
+    every = {f.relative_to(root).as_posix() for f in programs.source_files()}
+    assert files < every and programs.source_files("not.a.package.module") == sorted(
+        root.rglob("*.py")
+    )
+    assert programs.source_hash("mjxcpg.backends.mjx") != programs.source_hash()

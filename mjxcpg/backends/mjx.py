@@ -125,7 +125,7 @@ class MJXBackend(Backend):
         walk = dataclasses.replace(self.cfg, horizon=1)
         parts = (self._model_bytes, walk, self.n_sub, self.chunk, slots)
         prog = programs.StoredProgram(
-            self._jit, args, shardings, self.sharding, out_tree, "mjx-chunk", parts
+            self._jit, args, shardings, self.sharding, out_tree, "mjx-chunk", parts, __name__
         )
         return prog.compile()
 
