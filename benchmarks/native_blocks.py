@@ -44,7 +44,9 @@ def main() -> int:
     gaits = np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
     rng = np.random.default_rng(0)
     ev = Evaluator(space=space, backend="native")
-    ev.impl.prepare(args.sizes)
+    for block in (0, OPEN_LOOP_BLOCK):  # compile both CPG programs before timing
+        ev.impl.block = block
+        ev.impl.prepare(args.sizes)
     print(f"{'workload':12s} {'n':>5s} {'per step s':>11s} {'blocks s':>9s} {'speed-up':>9s}")
     for n in args.sizes:
         near = gaits[rng.integers(0, len(gaits), n)]

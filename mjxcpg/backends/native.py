@@ -66,13 +66,18 @@ class NativeBackend(Backend):
         return self._walk(params)
 
     def prepare(self, sizes) -> None:
-        """The jitted CPG step at each padded batch size (the physics needs no compile)."""
+        """The jitted CPG program at each padded batch size (the physics needs no compile): the
+        open-loop block, or the per-step call where blocks are off (the k != 0 path compiles
+        its per-step call on first use)."""
         p0 = jax.tree.map(np.asarray, cpg.default_params())
         for b in sorted({self._padded(n) for n in sizes}):
             params = jax.tree.map(lambda a: np.broadcast_to(a, (b, *a.shape)), p0)  # noqa: B023
             state = jax.vmap(lambda _: cpg.init_state(self.cfg.cpg_start))(np.zeros(b))
-            jax.block_until_ready(self._control(params, state, np.zeros((b, 2), np.float32), 0))
-            jax.block_until_ready(self._block(params, state, 0, self.block))
+            if self.block > 0:
+                jax.block_until_ready(self._block(params, state, 0, self.block))
+            else:
+                hip = np.zeros((b, 2), np.float32)
+                jax.block_until_ready(self._control(params, state, hip, 0))
 
     @staticmethod
     def _padded(n: int) -> int:
