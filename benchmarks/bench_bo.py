@@ -13,10 +13,11 @@ mu + sd (reward units; higher is better; comparable between rows of the same pos
 modules), for before/after figures from one run.
 
 The default BO at n = 1200 is the rank-q row: in a 1200 run it refits at n = 300, 400, 500, 650,
-850 and 1100 only (`refit_growth` 0.25). The formula row adds six refits, scaled by bucket size
-cubed, spread over the run's 18 asks; the whole-run row measures it: a 1200 run of the default
-on the synthetic reward (BO's own batches), run twice, the second timed (the first compiles
-each bucket), mean seconds per ask.
+850 and 1100 only (`refit_growth` 0.25), fitting the hyperparameters to at most 512 of the
+points (`fit_subset`). The formula row adds six refits at the refit-due row's cost (the
+baseline's scaled by bucket size cubed), spread over the run's 18 asks; the whole-run row
+measures it: a 1200 run of the default on the synthetic reward (BO's own batches), run twice,
+the second timed (the first compiles each bucket), mean seconds per ask.
 
 Optuna's GPSampler does the same job once (its batch takes minutes): the same 1200 points and
 rewards told, then 50 trials asked without telling (it proposes the batch one trial at a time
@@ -167,8 +168,14 @@ def main() -> None:
             (f"{rev}: no refit, rank-q update + propose", old.BO(d, q=q), s1, nullctx),
         ]
     rows += [
-        ("refit due (5 L-BFGS it) + factorise + propose", make("bo", d, q=q), refit_due, nullctx),
-        ("refit due, 10 L-BFGS it", make("bo", d, q=q, fit_iters_warm=10), refit_due, nullctx),
+        ("refit due (default) + factorise + propose", make("bo", d, q=q), refit_due, nullctx),
+        ("refit due, hypers fitted to all n", make("bo", d, q=q, fit_subset=0), refit_due, nullctx),
+        (
+            "refit due, all n, 10 L-BFGS it",
+            make("bo", d, q=q, fit_subset=0, fit_iters_warm=10),
+            refit_due,
+            nullctx,
+        ),
         (
             "refit due, LAPACK on OpenBLAS's threads",
             make("bo", d, q=q),
@@ -182,7 +189,7 @@ def main() -> None:
         ("  4096 candidates", make("bo", d, q=q, n_candidates=4096), s1, nullctx),
         ("  8 starts x 5 steps", make("bo", d, q=q, n_steps=5), s1, nullctx),
     ]
-    i_refit = next(i for i, r in enumerate(rows) if r[0].startswith("refit due (5"))
+    i_refit = next(i for i, r in enumerate(rows) if r[0].startswith("refit due (default)"))
     i_default = next(i for i, r in enumerate(rows) if r[0].endswith("(default)"))
     times = [[] for _ in rows]
     scores = [[] for _ in rows]
@@ -207,17 +214,19 @@ def main() -> None:
     med = [statistics.median(t) for t in times]
     for (label, _, _, _), m, sc in zip(rows, med, scores, strict=True):
         print(f"{label:<58} {m:9.2f} {statistics.median(sc):12.4f}")
-    # A run's 6 refits fall in buckets 512 (3), 768, 1024 and 1280; a refit costs ~N^3, so all
-    # six together cost ~1.9 refits at N = 1280, spread over 18 asks.
+    # A run's 6 refits fall in buckets 512 (3), 768, 1024 and 1280. Fitted to all points, a
+    # refit costs ~N^3, so the six cost ~1.9 refits at N = 1280 (the baseline); fitted to at
+    # most `fit_subset` = 512 points (the default), each costs about the refit-due row's extra
+    # over the default row at most, so 6. Spread over the run's 18 asks.
     n3 = sum((N / 1280) ** 3 for N in (512, 512, 512, 768, 1024, 1280))
 
-    def amortised(i_refit, i_default):
-        return med[i_default] + n3 * (med[i_refit] - med[i_default]) / 18
+    def amortised(i_refit, i_default, refits):
+        return med[i_default] + refits * (med[i_refit] - med[i_default]) / 18
 
-    label = "amortised: 6 refits (N^3 formula) in 18 asks"
+    label = "amortised: 6 refits in 18 asks"
     if args.baseline:
-        print(f"{args.baseline + ': ' + label:<58} {amortised(0, 1):9.2f}")
-    print(f"{label:<58} {amortised(i_refit, i_default):9.2f}")
+        print(f"{args.baseline + ': ' + label + ' (N^3 formula)':<58} {amortised(0, 1, n3):9.2f}")
+    print(f"{label:<58} {amortised(i_refit, i_default, 6):9.2f}")
     print(f"kappa=1 batch: min distance within a batch {min(spread):.3f}")
 
     if not args.no_run:

@@ -35,6 +35,7 @@ BAD = [
     ("bo", {"q": 0}, "q", "0"),
     ("bo", {"n_init": 2.5}, "n_init", "2.5"),
     ("bo", {"refit_growth": -1}, "refit_growth", "-1"),
+    ("bo", {"fit_subset": -1}, "fit_subset", "-1"),
     ("bo", {"line": None}, "line", "None"),
     ("bo-level", {"beta": -1.96}, "beta", "-1.96"),
     ("optuna-tpe", {"batch_size": 0}, "batch_size", "0"),

@@ -175,3 +175,39 @@ def test_lapack_threads_is_scoped():
     with gp.lapack_threads(1):
         assert lib.scipy_openblas_get_num_threads() == 1
     assert lib.scipy_openblas_get_num_threads() == before
+
+
+def test_fit_rows_are_a_fixed_uniform_subset_once_the_data_outgrow_it():
+    bo = make("bo", D, fit_subset=100)
+    assert bo.fit_rows(100) is None and make("bo", D, fit_subset=0).fit_rows(5000) is None
+    rows = bo.fit_rows(250)
+    assert len(rows) == 100 and len(set(rows.tolist())) == 100
+    assert np.all(np.diff(rows) > 0) and rows[0] >= 0 and rows[-1] < 250
+    np.testing.assert_array_equal(rows, make("bo", D, fit_subset=100).fit_rows(250))
+    assert not np.array_equal(rows, bo.fit_rows(251))
+
+
+SUBSET_REGRET = 0.05  # stated bound; measured 2.3 % at kappa = 1, 3.9 % at kappa = 10
+
+
+@pytest.mark.parametrize("kappa", [1.0, 10.0])
+def test_fitting_the_hypers_to_a_subset_costs_under_five_percent_of_the_acquisition(kappa):
+    """Stated bound on the subset refit. At n = 400 a refit on 200 of the points and one on
+    all of them give different hyperparameters and batches; scored by the all-points model's
+    acquisition, the subset's first point (the batch's argmax) is within 5 % of the other's.
+    Both condition on all 400 points."""
+    opts = dict(n_init=400, q=40, kappa_schedule=[[kappa, 40]], n_candidates=1024, n_best=16,
+                pool_size=128)  # fmt: skip
+    subset, full = make("bo", D, fit_subset=200, **opts), make("bo", D, fit_subset=0, **opts)
+    X, y = _data(400)
+    key = jax.random.key(0)
+    state = subset.tell(key, subset.init(key), X, y)
+    U_sub, s_sub = subset.ask(jax.random.key(1), state)
+    U_full, s_full = full.ask(jax.random.key(1), state)
+    assert s_sub.last["refit"] and s_full.last["refit"]
+    assert not np.allclose(s_sub.hypers.lengthscale, s_full.hypers.lengthscale)
+    with jax.enable_x64(True):
+        post, _ = full.posterior(s_full)
+        mu, var = gp.predict(post, jnp.asarray(np.stack([U_sub[0], U_full[0]])))
+        a_sub, a_full = np.asarray(score(mu, jnp.sqrt(var), kappa, 0.0, "ucb"))
+    assert a_sub >= a_full - SUBSET_REGRET * abs(a_full), (a_sub, a_full)

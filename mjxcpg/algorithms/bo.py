@@ -15,24 +15,33 @@ The model per batch, in `ask` (so the last `tell` of a run costs nothing):
   5 warm iterations, not 10: on the refit states of a 1200 run, scored by a model refitted with
   30 iterations, the batches of 3, 5 and 10-iteration fits were alike (first point's UCB within
   2 %); 50 cold iterations ended within 0.001 nats of 100.
+- the points a refit fits to: all of them up to `fit_subset` (512), beyond it 512 drawn
+  uniformly (`fit_rows`, seeded by n), standardised by all of them; the posterior is always
+  conditioned on all n. Each L-BFGS iteration costs a factorisation and an inverse of the Gram
+  matrix it fits, ~0.2 s at the 1280 bucket and ~0.02 s at 512, so a refit due at n = 1200
+  takes ~0.15 s instead of ~1.3 s, and every refit of a run compiles one fit program (512).
+  What BO finds did not drop: sets >= 0.07 at 1200 evaluations, seeds 0-9, median 299
+  [IQR 260, 327] against 302 [259, 383] fitting all points (two-sided Mann-Whitney p = 0.85);
+  a test bounds the subset's first-point acquisition loss at 5 % (measured 2-4 %).
 - conditioning: after a refit the Gram matrix is factorised afresh (`gp.condition`); between
   refits the new batch enters by a rank-q block update of the cached K^-1 (`gp.extend`), exact
   in exact arithmetic (a test holds it to the fresh factorisation).
 - the batch: `maximise.propose`, its gradient ascent in float32 (`ascent_dtype`) where the
   Gram matrix is well conditioned enough, everything it returns float64.
 LAPACK runs single-threaded during an ask (`gp.lapack_threads`). `benchmarks/bench_bo.py` at
-n = 1200 against this module at 8e7dbb9, interleaved in one process, medians on 2 cores at load
-1.5 / 5.3: the default ask (no refit, rank-q update, batch of 50) 0.42 / 0.53 s, was
-0.76 / 1.62 s, the same batch score; an ask with a refit due 1.91 / 2.61 s, was 3.79 / 32.79 s;
-a whole 1200 run on the bench's synthetic reward 0.86 s per ask (load 2.1). docs/speed.md has
-the levers one by one. Earlier (8.7x with 1024 candidates instead of 4096 and the rank-q update,
-load ~7), what BO finds did not drop: sets >= 0.07 in 1200 native walks of
-`assets/nao/nao_v1.xml`, seeds 0, 1, 2: 81, 182, 452 (69, 56, 134 at least 0.05 apart in the
-cube); before, refitting every batch and 4096 candidates: 26, 92, 159.
+n = 1200, medians on 2 cores, idle (load 1.5), against this module before the fit subset
+(e549927) interleaved in one process: an ask with a refit due 0.72 s, was 2.00 s; the default
+ask (no refit, rank-q update, batch of 50) 0.38 s; a whole 1200 run on the bench's synthetic
+reward 0.47 s per ask. An earlier round against 8e7dbb9 (load 1.5 / 5.3): the default ask
+0.42 / 0.53 s, was 0.76 / 1.62 s. docs/speed.md has the levers one by one. Earlier (8.7x
+with 1024 candidates instead of 4096 and the rank-q update, load ~7), what BO finds did not
+drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2: 81, 182,
+452 (69, 56, 134 at least 0.05 apart in the cube); before, refitting every batch and 4096
+candidates: 26, 92, 159.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
-on data padded to a bucket, so `fit`, `condition`, `extend` and `propose` compile once per
-bucket.
+on data padded to a bucket, so `condition`, `extend` and `propose` compile once per bucket
+and `fit` once per bucket up to `fit_subset`'s.
 """
 
 from __future__ import annotations
@@ -76,6 +85,7 @@ class BOOptions(Options):
     fit_iters_cold: int = 50
     fit_iters_warm: int = 5
     refit_growth: float = 0.25
+    fit_subset: int = 512  # a refit on more told points fits the hypers to this many (0: all)
     bucket: int = 256
 
     def validate(self) -> None:
@@ -87,6 +97,7 @@ class BOOptions(Options):
         for name in ("q", "n_candidates", "n_best", "pool_size", "n_starts", "n_steps",
                      "fit_iters_cold", "bucket"):  # fmt: skip
             check(name, getattr(self, name), getattr(self, name) >= 1, "an int >= 1")
+        check("fit_subset", self.fit_subset, self.fit_subset >= 0, "an int >= 0 (0: all points)")
         check("fit_iters_warm", self.fit_iters_warm, self.fit_iters_warm >= 0, "an int >= 0")
         check("ascent_dtype", self.ascent_dtype, self.ascent_dtype in ("float32", "float64"),
               "float32 or float64")  # fmt: skip
@@ -159,10 +170,24 @@ class BO(Algorithm):
             return True
         return len(state.y) >= (1.0 + self.config.refit_growth) * state.n_fit
 
+    def fit_rows(self, n: int) -> np.ndarray | None:
+        """The told points a refit at n fits the hyperparameters to: None for all of them, or
+        `fit_subset` of them drawn uniformly without replacement (a generator seeded by n, so a
+        resumed run refits alike). The posterior is always conditioned on all n."""
+        k = self.config.fit_subset
+        if not k or n <= k:
+            return None
+        return np.sort(np.random.default_rng(n).choice(n, k, replace=False))
+
     def refit(self, state: State) -> State:
-        """The state with hyperparameters fitted to all told data (warm from the last fit)."""
+        """The state with hyperparameters fitted to the told data (`fit_rows`; warm from the
+        last fit), standardised by all of them; `nll` is that of the points fitted."""
         c = self.config
         Xp, ys, mask, y_mean, y_std = self._padded(state)
+        rows = self.fit_rows(len(state.y))
+        if rows is not None:
+            X, y = state.X[rows], np.asarray(ys)[rows]
+            Xp, ys, mask = gp.pad(X, y, gp.bucket_size(len(rows), c.bucket))
         cold = state.hypers is None
         h0 = gp.Hypers.default(self.dim) if cold else state.hypers
         h, nll = gp.fit(h0, Xp, ys, mask, c.fit_iters_cold if cold else c.fit_iters_warm)
