@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 from mjxcpg.devices import use_cpu_cores
 
@@ -33,6 +32,7 @@ use_cpu_cores()
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
+from workloads import walkers  # noqa: E402  (benchmarks/workloads.py)
 
 from mjxcpg import cache  # noqa: E402
 from mjxcpg.backends.base import bucket_size  # noqa: E402
@@ -156,12 +156,6 @@ def main():
         }
         with open(args.out, "w") as f:
             json.dump(out, f, indent=2, default=str)
-
-
-def walkers() -> np.ndarray:
-    """The walking gaits kept in experiments/walkers.json: seeds of walking states."""
-    path = Path(__file__).parent.parent / "experiments" / "walkers.json"
-    return np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
 
 
 if __name__ == "__main__":

@@ -18,9 +18,7 @@ rollout machinery keeps of the bare step.
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 from mjxcpg.devices import use_cpu_cores
 
@@ -29,6 +27,7 @@ use_cpu_cores()
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
+from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
 from mjxcpg import cache  # noqa: E402
 from mjxcpg.bench import WALKING_AFTER, walking_states  # noqa: E402
@@ -44,14 +43,8 @@ def main() -> int:
     args = ap.parse_args()
     cache.configure()
     space = SearchSpace.default()
-    path = Path(__file__).parent.parent / "experiments" / "walkers.json"
-    gaits = np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
-    rng = np.random.default_rng(0)
     n = args.slots
-    x = gaits[rng.integers(0, len(gaits), n)]
-    x = np.clip(
-        x + 0.005 * (space.high - space.low) * rng.normal(size=x.shape), space.low, space.high
-    )
+    x = near_walkers(space, np.random.default_rng(0), n, noise=0.005)
     ev = Evaluator(space=space, backend="mjx", buckets=(n,))
     impl = ev.impl
     run, h = impl.program(n), impl._horizon

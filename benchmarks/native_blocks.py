@@ -14,16 +14,15 @@ random search and first GA generations) and near-walkers (the gaits of
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
-from pathlib import Path
 
 from mjxcpg.devices import use_cpu_cores
 
 use_cpu_cores()
 
 import numpy as np  # noqa: E402
+from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
 from mjxcpg import cache  # noqa: E402
 from mjxcpg.backends.native import OPEN_LOOP_BLOCK  # noqa: E402
@@ -40,8 +39,6 @@ def main() -> int:
     args = ap.parse_args()
     cache.configure()
     space = SearchSpace.default()
-    path = Path(__file__).parent.parent / "experiments" / "walkers.json"
-    gaits = np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
     rng = np.random.default_rng(0)
     ev = Evaluator(space=space, backend="native")
     for block in (0, OPEN_LOOP_BLOCK):  # compile both CPG programs before timing
@@ -49,12 +46,8 @@ def main() -> int:
         ev.impl.prepare(args.sizes)
     print(f"{'workload':12s} {'n':>5s} {'per step s':>11s} {'blocks s':>9s} {'speed-up':>9s}")
     for n in args.sizes:
-        near = gaits[rng.integers(0, len(gaits), n)]
-        near = near + 0.01 * (space.high - space.low) * rng.normal(size=near.shape)
-        workloads = {
-            "uniform": space.sample(rng, n),
-            "near-walkers": np.clip(near, space.low, space.high),
-        }
+        near = near_walkers(space, rng, n)
+        workloads = {"uniform": space.sample(rng, n), "near-walkers": near}
         for name, x in workloads.items():
             times: dict[int, list[float]] = {OPEN_LOOP_BLOCK: [], 0: []}
             results = {}

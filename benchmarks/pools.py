@@ -12,15 +12,14 @@ first (`prepare`), then one call per evaluator and workload is timed.
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 from mjxcpg.devices import use_cpu_cores
 
 use_cpu_cores()
 
 import numpy as np  # noqa: E402
+from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
 from mjxcpg import cache  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
@@ -34,15 +33,9 @@ def main() -> int:
     args = ap.parse_args()
     cache.configure()
     space = SearchSpace.default()
-    path = Path(__file__).parent.parent / "experiments" / "walkers.json"
-    gaits = np.array([w["params"] for w in json.loads(path.read_text())["walkers"]])
     rng = np.random.default_rng(0)
-    near = gaits[rng.integers(0, len(gaits), args.n)]
-    near = near + 0.01 * (space.high - space.low) * rng.normal(size=near.shape)
-    workloads = {
-        "uniform": space.sample(rng, args.n),
-        "near-walkers": np.clip(near, space.low, space.high),
-    }
+    near = near_walkers(space, rng, args.n)
+    workloads = {"uniform": space.sample(rng, args.n), "near-walkers": near}
     evs = {}
     for spec in args.pools:
         pools = tuple(sorted(int(b) for b in spec.split("+")))
