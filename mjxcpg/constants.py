@@ -12,7 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "nao"
+# The default model: NAO with the ten joints no CPG output moves welded at the stand pose.
 MODEL_XML = ASSET_DIR / "nao.xml"
+# The models of earlier versions, kept loadable (`--model`): 0.2 with all 24 hinges, and 0.1.
+MODEL_V2_XML = ASSET_DIR / "nao_v2.xml"
+MODEL_V1_XML = ASSET_DIR / "nao_v1.xml"
 
 # Every hinge, in the order they appear in the model (qpos[7:] follows this order).
 HEAD_JOINTS = ("HeadYaw", "HeadPitch")
@@ -34,6 +38,25 @@ LEFT_ARM_JOINTS = (
 )
 RIGHT_ARM_JOINTS = tuple("R" + j[1:] for j in LEFT_ARM_JOINTS)
 JOINTS = HEAD_JOINTS + LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS + LEFT_ARM_JOINTS + RIGHT_ARM_JOINTS
+
+# The joints no CPG output moves: their servos only hold the stand pose, so the default model
+# welds them there (assets/nao/nao.xml says why). A model may have them (nao_v2.xml) or not; it
+# must have every other joint.
+IDLE_JOINTS = (
+    "HeadYaw",
+    "HeadPitch",
+    "LShoulderRoll",
+    "LElbowYaw",
+    "LElbowRoll",
+    "LWristYaw",
+    "RShoulderRoll",
+    "RElbowYaw",
+    "RElbowRoll",
+    "RWristYaw",
+)
+# The joints every NAO model must have: the CPG's twelve and the hip yaw-pitch pair, whose servo
+# holds it against the legs' loads.
+DRIVEN_JOINTS = tuple(j for j in JOINTS if j not in IDLE_JOINTS)
 
 # RHipYawPitch has no motor of its own on NAO: one motor drives both hip yaw-pitch joints.
 # The model couples them with a joint equality and puts the single actuator on the left one.

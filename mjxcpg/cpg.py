@@ -22,7 +22,7 @@ import numpy as np
 from flax import struct
 from jax.typing import ArrayLike
 
-from mjxcpg.constants import CPG_STARTS, JOINTS
+from mjxcpg.constants import CPG_STARTS, DRIVEN_JOINTS
 
 # Oscillator constants from Cristiano et al., as the report uses them (docs/design.md, "The
 # controller").
@@ -69,9 +69,9 @@ _SLAVES = (
 )
 
 CPG_JOINTS = tuple(s.joint for s in _SLAVES)
-_unknown = [j for j in CPG_JOINTS if j not in JOINTS]
+_unknown = [j for j in CPG_JOINTS if j not in DRIVEN_JOINTS]
 if _unknown:
-    raise ValueError(f"CPG joints {_unknown} are not joints of the model (constants.JOINTS)")
+    raise ValueError(f"CPG joints {_unknown} are not driven joints of the model (constants.DRIVEN_JOINTS)")
 
 N_OUT = len(CPG_JOINTS)
 N_GAIN = 6

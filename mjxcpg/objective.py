@@ -51,10 +51,10 @@ def check_model(model_path: str | os.PathLike | None) -> dict[str, str]:
     except ModelError as err:
         text = str(err)
         if len(text) > 200 and "joints" in text:  # a whole missing-joint list: say how many
-            missing = sum(f"'{j}'" in text for j in constants.JOINTS)
+            missing = sum(f"'{j}'" in text for j in constants.DRIVEN_JOINTS)
             raise ModelError(
-                f"{model_path} is not the NAO model: {missing} of NAO's "
-                f"{len(constants.JOINTS)} joints are missing"
+                f"{model_path} is not the NAO model: {missing} of the "
+                f"{len(constants.DRIVEN_JOINTS)} joints the CPG needs are missing"
             ) from None
         raise
     return model_identity(model_path)

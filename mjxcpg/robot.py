@@ -30,10 +30,36 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
         model = mujoco.MjModel.from_xml_path(str(path))
     except Exception as err:  # mujoco raises ValueError with the parser's message
         raise ModelError(f"could not load NAO model {path}: {err}") from err
-    missing = [j for j in C.JOINTS if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0]
+    missing = [
+        j for j in C.DRIVEN_JOINTS if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0
+    ]
     if missing:
         raise ModelError(f"{path} is not the NAO model: joints {missing} are missing")
+    unmoved = [j for j in C.DRIVEN_JOINTS if j != "RHipYawPitch" and _actuator_of(model, j) < 0]
+    if unmoved:
+        raise ModelError(f"{path} is not the NAO model: joints {unmoved} have no actuator")
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, C.STAND_KEYFRAME) < 0:
+        raise ModelError(f"{path} has no {C.STAND_KEYFRAME!r} keyframe for the walks to start from")
     return model
+
+
+def _actuator_of(model: mujoco.MjModel, joint: str) -> int:
+    """Index of the actuator named after `joint` that drives it, or -1."""
+    a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, joint)
+    if a < 0 or model.actuator_trnid[a, 0] != model.joint(joint).id:
+        return -1
+    return a
+
+
+def hinges(model: mujoco.MjModel) -> tuple[str, ...]:
+    """The model's hinge joints in qpos order (the default model lacks the welded ones)."""
+    return tuple(model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == 3)
+
+
+def welded_joints(model: mujoco.MjModel) -> tuple[str, ...]:
+    """NAO's joints this model welds (constants.IDLE_JOINTS it has no hinge for)."""
+    have = set(hinges(model))
+    return tuple(j for j in C.IDLE_JOINTS if j not in have)
 
 
 def model_path(path: str | Path | None = None) -> Path:

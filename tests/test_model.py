@@ -11,7 +11,7 @@ import pytest
 from mujoco import mjx
 
 from mjxcpg import constants as C
-from mjxcpg.robot import ModelError, load_model, stand_mjdata
+from mjxcpg.robot import ModelError, hinges, load_model, stand_mjdata, welded_joints
 
 
 def test_loads_in_mjx_and_steps_without_nan(model):
@@ -35,21 +35,55 @@ def test_each_link_mass_within_5_percent(model):
             assert model.body(name).mass[0] == pytest.approx(mass, rel=0.05), name
 
 
-def test_joint_names_and_order(model):
-    hinges = [model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] == 3]
-    assert tuple(hinges) == C.JOINTS
+@pytest.fixture(scope="module", params=["nao.xml", "nao_v2.xml"])
+def any_model(request):
+    """The default (welded) model and the 0.2 model with all 24 hinges."""
+    return load_model(C.ASSET_DIR / request.param)
 
 
-def test_joint_ranges_match_reference(model):
-    for j, (lo, hi) in C.JOINT_LIMITS.items():
-        np.testing.assert_allclose(model.joint(j).range, [lo, hi], atol=1e-6, err_msg=j)
+@pytest.fixture(scope="module")
+def full_model():
+    """The 0.2 model: every NAO hinge."""
+    return load_model(C.MODEL_V2_XML)
 
 
-def test_servo_parameters_follow_the_motor_table(model):
+def test_joint_names_and_order(model, full_model):
+    """The default model has NAO's hinges less the ten idle ones; nao_v2.xml has all 24."""
+    assert hinges(full_model) == C.JOINTS
+    assert hinges(model) == C.DRIVEN_JOINTS
+    assert welded_joints(model) == C.IDLE_JOINTS and welded_joints(full_model) == ()
+
+
+def test_joint_ranges_match_reference(any_model):
+    for j in hinges(any_model):
+        lo, hi = C.JOINT_LIMITS[j]
+        np.testing.assert_allclose(any_model.joint(j).range, [lo, hi], atol=1e-6, err_msg=j)
+
+
+def test_welded_model_keeps_every_link_where_the_stand_pose_puts_it(model, full_model):
+    """Same bodies, masses and inertias; at the stand pose every body frame and centre of mass
+    coincides with the full model's, so welding removes degrees of freedom and nothing else."""
+    assert model.nbody == full_model.nbody
+    assert model.body_subtreemass[0] == pytest.approx(full_model.body_subtreemass[0], rel=1e-12)
+    dw, df = stand_mjdata(model), stand_mjdata(full_model)
+    for i in range(full_model.nbody):
+        name = full_model.body(i).name
+        j = model.body(name).id
+        assert model.body_mass[j] == full_model.body_mass[i], name
+        np.testing.assert_array_equal(model.body_inertia[j], full_model.body_inertia[i])
+        np.testing.assert_allclose(dw.xpos[j], df.xpos[i], atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(dw.xipos[j], df.xipos[i], atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(dw.xmat[j], df.xmat[i], atol=1e-12, err_msg=name)
+    assert (model.nv, model.nu) == (full_model.nv - 10, full_model.nu - 10)
+
+
+def test_servo_parameters_follow_the_motor_table(any_model):
     """Cap, kp, back-EMF damping and armature of every actuated joint are constants.SERVOS'."""
+    model = any_model
     names = [model.actuator(i).name for i in range(model.nu)]
-    assert tuple(names) == C.ACTUATED_JOINTS
-    for j in C.ACTUATED_JOINTS:
+    present = set(hinges(model))
+    assert tuple(names) == tuple(j for j in C.ACTUATED_JOINTS if j in present)
+    for j in names:
         servo, act, joint = C.JOINT_SERVO[j], model.actuator(j), model.joint(j)
         assert model.joint(act.trnid[0]).name == j
         assert act.forcelimited[0]
@@ -106,8 +140,9 @@ def test_only_soles_touch_the_floor(model):
     assert colliding == {tuple(sorted((s, floor))) for s in soles}
 
 
-def test_stands_for_six_seconds(model):
+def test_stands_for_six_seconds(any_model):
     """Held at the stand keyframe by its own servos, NAO neither sinks nor slides."""
+    model = any_model
     d = stand_mjdata(model)
     z0 = d.qpos[2]
     feet0 = d.site_xpos[[model.site(C.LEFT_SOLE_SITE).id, model.site(C.RIGHT_SOLE_SITE).id]]
@@ -184,3 +219,51 @@ def test_render_stand_pose(tmp_path):
     img = np.asarray(Image.open(out))
     assert img.shape == (120, 160, 3)
     assert img.std() > 10  # not a blank frame
+
+
+def _without_joint(tmp_path, joint: str):
+    """nao.xml with one hinge (and its actuator) removed: the body it moved is welded."""
+    import re
+
+    text = C.MODEL_XML.read_text()
+    text = re.sub(rf'<joint name="{joint}"[^>]*/>', "", text)
+    text = re.sub(rf'<position name="{joint}"[^>]*/>', "", text)
+    text = re.sub(r"<keyframe>.*</keyframe>", "", text, flags=re.S)  # its sizes no longer fit
+    path = tmp_path / f"no_{joint}.xml"
+    path.write_text(text)
+    return path
+
+
+def test_model_check_refuses_a_model_missing_a_driven_joint(tmp_path):
+    """A NAO without a joint the CPG drives is refused, in one line that names the joint."""
+    path = _without_joint(tmp_path, "LKneePitch")
+    with pytest.raises(ModelError) as err:
+        load_model(path)
+    assert "LKneePitch" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_model_check_refuses_a_driven_joint_without_its_actuator(tmp_path):
+    import re
+
+    text = re.sub(r'<position name="RAnkleRoll"[^>]*/>', "", C.MODEL_XML.read_text())
+    text = re.sub(r"<keyframe>.*</keyframe>", "", text, flags=re.S)
+    path = tmp_path / "no_motor.xml"
+    path.write_text(text)
+    with pytest.raises(ModelError, match="RAnkleRoll"):
+        load_model(path)
+
+
+def test_model_check_accepts_welded_idle_joints(full_model):
+    """Both the full and the welded model pass the check: welding an idle joint is allowed."""
+    assert load_model(C.MODEL_V2_XML).njnt == full_model.njnt
+    assert welded_joints(load_model()) == C.IDLE_JOINTS
+
+
+def test_model_check_refuses_a_model_without_the_stand_keyframe(tmp_path):
+    import re
+
+    text = re.sub(r"<keyframe>.*</keyframe>", "", C.MODEL_XML.read_text(), flags=re.S)
+    path = tmp_path / "no_stand.xml"
+    path.write_text(text)
+    with pytest.raises(ModelError, match="stand"):
+        load_model(path)
