@@ -89,7 +89,7 @@ def main():
     if args.workload == "uniform":
         x = space.sample(rng, args.n)
     else:
-        pool = survivors(Evaluator(space=space, backend="native"), space)
+        pool = survivors(Evaluator(space=space, backend="native"), space, need=4000)
         x = pool[rng.integers(0, len(pool), args.n)]
     ev = Evaluator(space=space, backend="mjx")
     impl = ev.impl
@@ -103,7 +103,7 @@ def main():
     st = impl.stats
     k, n_sub = impl.chunk, impl.n_sub
     seeds = x if args.workload == "survivors" else walkers()
-    states = walking_states(space, seeds)
+    states = walking_states(Evaluator(space=space, backend="native"), seeds)
     widths = sorted({args.n, *st["pools"]})
     ceiling = {b: impl.ceiling(b, args.repeats, states=states) for b in widths}
     walked = st["walked"]

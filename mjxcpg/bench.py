@@ -26,16 +26,38 @@ from pathlib import Path
 import numpy as np
 
 
-def survivors(ev_native, space, n_pool: int = 4000, seed: int = 1) -> np.ndarray:
-    """Parameter sets that stand or walk for the whole horizon (found with the native backend)."""
+def survivors(ev_native, space, need: int = 64, most: int = 4000, seed: int = 1) -> np.ndarray:
+    """Parameter sets that stand or walk for the whole horizon (found with the native backend).
+
+    Draws batches of 256 small-gain sets until `need` survive or `most` were tried, so the short
+    bench does not walk thousands of sets to use 32.
+    """
     rng = np.random.default_rng(seed)
-    x = space.sample(rng, n_pool)
-    x[:, :6] = space.low[:6] + 0.3 * (x[:, :6] - space.low[:6])  # small gains fall less
-    res = ev_native(x)
-    keep = x[~res.fell]
+    keep, tried = [], 0
+    while sum(map(len, keep)) < need and tried < most:
+        x = space.sample(rng, 256)
+        x[:, :6] = space.low[:6] + 0.3 * (x[:, :6] - space.low[:6])  # small gains fall less
+        keep.append(x[~ev_native(x).fell])
+        tried += len(x)
+    keep = np.concatenate(keep)
     if len(keep) == 0:
         raise RuntimeError("no surviving parameter sets found for the survivor workload")
     return keep
+
+
+def cpu_name() -> str:
+    """The CPU's model name and core count: every figure the bench prints is for this CPU."""
+    import os
+
+    name = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{name}, {os.cpu_count()} cores"
 
 
 # Control steps survivors walk (natively) before their states seed the walking ceiling: past the
@@ -43,12 +65,19 @@ def survivors(ev_native, space, n_pool: int = 4000, seed: int = 1) -> np.ndarray
 WALKING_AFTER = 150
 
 
-def walking_states(space, pool: np.ndarray, n: int = 256) -> dict:
+def walking_states(ev_native, pool: np.ndarray, n: int = 256) -> dict:
     """Physics states of up to n survivors after `WALKING_AFTER` control steps (MuJoCo C)."""
-    from mjxcpg.evaluator import Evaluator
-    from mjxcpg.rollout import WalkConfig
+    from dataclasses import replace
 
-    ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=WALKING_AFTER))
+    from mjxcpg.evaluator import Evaluator
+
+    ev = Evaluator(
+        space=ev_native.space,
+        backend="native",
+        cfg=replace(ev_native.cfg, horizon=WALKING_AFTER),
+        model=ev_native.model,
+        model_path=ev_native.model_path,
+    )
     return ev.impl.walking_states(ev._params(pool[:n]))
 
 
@@ -69,37 +98,40 @@ def _time(ev, x, repeats):
     }
 
 
-def run_bench(args) -> int:
-    """The `bench` command."""
-    import jax
+# The default (short) bench: one comparison-sized batch, one repeat: two minutes on 2 cores.
+SHORT_SIZES = (32,)
+SHORT_REPEATS = 1
+# `--long`: the figures docs/speed.md quotes.
+LONG_SIZES = (1, 30, 300, 1200)
+LONG_REPEATS = 3
 
-    from mjxcpg.backends.speed import record_rates
+
+def bench_model(model_path, sizes, backends, repeats, workloads, need_states) -> list[dict]:
+    """Rows of one model: each backend's compile, bare-step ceilings and rollout rates."""
     from mjxcpg.evaluator import Evaluator
+    from mjxcpg.robot import load_model
     from mjxcpg.space import SearchSpace
 
-    sizes = [int(s) for s in args.sizes.split(",")]
-    backends = args.backends.split(",")
     space = SearchSpace.default()
-    evs = {b: Evaluator(space=space, backend=b) for b in backends}
-    native = evs.get("native") or Evaluator(space=space, backend="native")
-    pool = survivors(native, space)
-    walking = walking_states(space, pool)
-    rng = np.random.default_rng(0)
-    workloads = {
-        "uniform": space.sample(rng, max(sizes)),
-        "survivors": pool[rng.integers(0, len(pool), max(sizes))],
-    }
+    model = load_model(model_path)
+    label = Path(model_path).name if model_path is not None else "nao.xml"
+    evs = {b: Evaluator(space=space, backend=b, model=model, model_path=model_path) for b in backends}
+    native = evs.get("native") or Evaluator(
+        space=space, backend="native", model=model, model_path=model_path
+    )
+    walking = walking_states(native, workloads["survivors"], need_states)
     rows = []
+    print(f"model {label}: nq {model.nq}, nv {model.nv}, nu {model.nu}", flush=True)
     for b in backends:
         impl = evs[b].impl
         t0 = time.perf_counter()
         impl.prepare(sizes)  # every program the sizes below run, compiled (or loaded) first
         compile_s = time.perf_counter() - t0
         print(f"{b:6s} compile    {compile_s:5.1f} s (all programs of these sizes)", flush=True)
-        rows.append({"backend": b, "compile_s": compile_s})
+        rows.append({"model": label, "backend": b, "compile_s": compile_s})
         batches = sorted({*sizes, *(impl.runs_at(n) for n in sizes)})
-        ceil = {n: impl.ceiling(n, args.repeats) for n in batches}
-        walk = {n: impl.ceiling(n, args.repeats, states=walking) for n in batches}
+        ceil = {n: impl.ceiling(n, repeats) for n in batches}
+        walk = {n: impl.ceiling(n, repeats, states=walking) for n in batches}
         for n in batches:
             print(
                 f"{b:6s} bare step  batch={n:5d}  {ceil[n] / 1e3:7.1f}k steps/s from the stand "
@@ -108,6 +140,7 @@ def run_bench(args) -> int:
             )
             rows.append(
                 {
+                    "model": label,
                     "backend": b,
                     "ceiling_batch": n,
                     "ceiling_steps_per_s": ceil[n],
@@ -116,11 +149,12 @@ def run_bench(args) -> int:
             )
         for w, xs in workloads.items():
             for n in sizes:
-                r = _time(evs[b], xs[:n], args.repeats)
+                r = _time(evs[b], xs[:n], repeats)
                 # the engine's best: its bare step at this batch or at the batch it really runs
                 best = max(ceil[n], ceil[impl.runs_at(n)])
                 best_walk = max(walk[n], walk[impl.runs_at(n)])
                 r.update(
+                    model=label,
                     backend=b,
                     workload=w,
                     of_ceiling=r["physics_steps_per_s"] / best,
@@ -134,33 +168,86 @@ def run_bench(args) -> int:
                     f"fell {r['fell_fraction']:.0%}",
                     flush=True,
                 )
-        rows.append(
-            {"backend": b, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
-        )
-    for w in workloads:
-        for n in sizes:
-            pick = {r["backend"]: r for r in rows if r.get("workload") == w and r["n"] == n}
-            if "mjx" in pick and "native" in pick:
-                ratio = pick["mjx"]["rollouts_per_s"] / pick["native"]["rollouts_per_s"]
-                print(f"MJX / native, {w}, n={n}: {ratio:.2f}")
+    return rows
+
+
+def run_bench(args) -> int:
+    """The `bench` command: every model given, in one process, and the ratios between them."""
+    import jax
+
+    from mjxcpg.backends.speed import record_rates
+    from mjxcpg.evaluator import Evaluator
+    from mjxcpg.space import SearchSpace
+
+    t_start = time.perf_counter()
+    sizes = [int(s) for s in args.sizes.split(",")]
+    backends = args.backends.split(",")
+    models = list(getattr(args, "models", None) or [None])
+    cpu = cpu_name()
+    print(f"CPU: {cpu}; devices: {jax.devices()[0].device_kind} x {len(jax.devices())}", flush=True)
+    space = SearchSpace.default()
+    # One pair of workloads for every model: the survivors are found on the first model, so a
+    # model that walks them differently shows it in its fell share, not in other sets.
+    first = Evaluator(space=space, backend="native", model_path=models[0])
+    pool = survivors(first, space, need=max(64, max(sizes)))
+    rng = np.random.default_rng(0)
+    workloads = {
+        "uniform": space.sample(rng, max(sizes)),
+        "survivors": pool[rng.integers(0, len(pool), max(sizes))],
+    }
+    need_states = min(256, max(sizes))
+    rows = []
+    for m in models:
+        rows += bench_model(m, sizes, backends, args.repeats, workloads, need_states)
+    labels = list(dict.fromkeys(r["model"] for r in rows))
+
+    def pick(model, w, n):
+        return {
+            r["backend"]: r
+            for r in rows
+            if r.get("workload") == w and r["n"] == n and r["model"] == model
+        }
+
+    for model in labels:
+        for w in workloads:
+            for n in sizes:
+                got = pick(model, w, n)
+                if "mjx" in got and "native" in got:
+                    ratio = got["mjx"]["rollouts_per_s"] / got["native"]["rollouts_per_s"]
+                    print(f"{model}: MJX / native, {w}, n={n}: {ratio:.2f}")
+    ratios = []
+    for other in labels[1:]:
+        for b in backends:
+            for w in workloads:
+                for n in sizes:
+                    a, o = pick(labels[0], w, n).get(b), pick(other, w, n).get(b)
+                    if a and o:
+                        ratio = a["rollouts_per_s"] / o["rollouts_per_s"]
+                        ratios.append(
+                            {"backend": b, "workload": w, "n": n, "of": other, "ratio": ratio}
+                        )
+                        print(f"{b}: {labels[0]} / {other}, {w}, n={n}: {ratio:.2f}x rollouts/s")
     record_rates(
         {
             r["backend"]: r["rollouts_per_s"]
             for r in rows
-            if r.get("workload") == "uniform" and r["n"] == max(sizes)
+            if r.get("workload") == "uniform" and r["n"] == max(sizes) and r["model"] == labels[0]
         }
     )
     meta = {
+        "cpu": cpu,
         "machine": platform.processor() or platform.machine(),
         "platform": platform.platform(),
         "devices": [str(d) for d in jax.devices()],
         "device_kind": jax.devices()[0].device_kind,
+        "models": labels,
+        "sizes": sizes,
         "repeats": args.repeats,
         "survivor_pool": len(pool),
+        "wall_s": time.perf_counter() - t_start,
     }
-    print(f"devices: {meta['device_kind']} x {len(jax.devices())}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    print(f"wrote {out}")
+    out.write_text(json.dumps({"meta": meta, "rows": rows, "model_ratios": ratios}, indent=2))
+    print(f"bench took {meta['wall_s']:.0f} s on {cpu}; wrote {out}")
     return 0

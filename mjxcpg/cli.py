@@ -443,12 +443,20 @@ def cmd_bench(args) -> int:
         new_dir(out.parent, "--out directory")
     else:
         out_file(out, "--out file")
+    from mjxcpg import bench
+    from mjxcpg.objective import check_model
+
+    for m in args.model or []:
+        check_model(m)
+    sizes = args.sizes or list(bench.LONG_SIZES if args.long else bench.SHORT_SIZES)
+    repeats = args.repeats or (bench.LONG_REPEATS if args.long else bench.SHORT_REPEATS)
     # bench.run_bench reads its arguments as the command line gave them.
     ns = argparse.Namespace(
-        sizes=",".join(map(str, args.sizes)),
+        sizes=",".join(map(str, sizes)),
         backends=",".join(args.backends),
-        repeats=args.repeats,
+        repeats=repeats,
         out=out,
+        models=args.model,
     )
     return run_bench(ns)
 
@@ -550,8 +558,26 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_robustness)
 
     b = sub.add_parser("bench", help="rollouts per second, MJX and native")
-    b.add_argument("--sizes", type=_positive_list, default=[1, 30, 300, 1200])
-    b.add_argument("--repeats", type=_positive, default=3)
+    b.add_argument(
+        "--sizes",
+        type=_positive_list,
+        default=None,
+        help="batch sizes (default 32; with --long 1,30,300,1200)",
+    )
+    b.add_argument("--repeats", type=_positive, default=None, help="default 1; with --long 3")
+    b.add_argument(
+        "--long",
+        action="store_true",
+        help="the long form: batches of 1 to 1200, 3 repeats (tens of minutes on 2 cores)",
+    )
+    b.add_argument(
+        "--model",
+        type=Path,
+        action="append",
+        default=None,
+        help="an MJCF file to bench (repeatable: several are benched in one run, with the "
+        "ratios of the first to the others); default NAO's",
+    )
     b.add_argument("--out", type=Path, default=Path("runs/bench.json"))
     b.add_argument(
         "--backends",
