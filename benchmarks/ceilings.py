@@ -64,7 +64,9 @@ def main() -> int:
     starts = {
         "stand pose": impl.place(impl.blank(n).data),
         "walked by MJX": s.data,
-        "walked by MuJoCo C": impl.place(impl._mjx_states(walking_states(Evaluator(space=space, backend="native"), x, n), n)),
+        "walked by MuJoCo C": impl.place(
+            impl._mjx_states(walking_states(Evaluator(space=space, backend="native"), x, n), n)
+        ),
     }
     for d in starts.values():
         jax.block_until_ready(bare(d))  # compile, and the first run

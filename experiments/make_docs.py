@@ -656,9 +656,7 @@ def stage_welded(fresh: bool) -> None:
         "counts": {k: counts(r) for k, r in res.items()},
         "qualified_either": len(q),
         "walking_verdicts": {k: v.tolist() for k, v in verdict.items()},
-        "walkers": {
-            k: {"reward": r.reward.tolist(), "walking": wgait[k]} for k, r in wres.items()
-        },
+        "walkers": {k: {"reward": r.reward.tolist(), "walking": wgait[k]} for k, r in wres.items()},
         "idle_joint_max_deviation_rad": dev,
     }
     save("welded", data)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import platform
-import resource
 import time
 from pathlib import Path
 
@@ -115,7 +114,9 @@ def bench_model(model_path, sizes, backends, repeats, workloads, need_states) ->
     space = SearchSpace.default()
     model = load_model(model_path)
     label = Path(model_path).name if model_path is not None else "nao.xml"
-    evs = {b: Evaluator(space=space, backend=b, model=model, model_path=model_path) for b in backends}
+    evs = {
+        b: Evaluator(space=space, backend=b, model=model, model_path=model_path) for b in backends
+    }
     native = evs.get("native") or Evaluator(
         space=space, backend="native", model=model, model_path=model_path
     )

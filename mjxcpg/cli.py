@@ -330,7 +330,10 @@ def cmd_search(args) -> int:
     except KeyboardInterrupt:
         _say(f"interrupted: every finished batch is in {args.out}; rerun with --resume")
         return EXIT_INTERRUPTED
-    counts = final_counts(history["reward_told"])
+    from mjxcpg.compare import run_outcomes
+    from mjxcpg.metrics import STANDARD_LINES, WALKING
+
+    counts = final_counts(run_outcomes(history), (*STANDARD_LINES, WALKING))
     print(
         f"{args.algo}: {history.n} evaluations, best {history['reward_told'].max():+.3f}; "
         f"{_counts_text(counts)}  ({args.out})"
@@ -339,13 +342,17 @@ def cmd_search(args) -> int:
 
 
 def _print_shown(shown) -> None:
-    from mjxcpg.compare import format_table, format_tests
+    from mjxcpg.compare import format_extras, format_table, format_tests
 
     for d in shown.damaged:
         _say(f"left out damaged run {d}")
     for m in shown.missing:
         _say(f"not finished: {m}")
     print(format_table(shown.rows, shown.cfg))
+    extras = format_extras(shown.extras, shown.cfg)
+    if extras:
+        print()
+        print(extras)
     tests = format_tests(shown.tests, shown.cfg)
     if tests:
         print()
@@ -421,7 +428,8 @@ def cmd_robustness(args) -> int:
     print(
         f"{len(x)} sets >= {args.line}, {args.trials} perturbed walks each: "
         f"fell {out['fell_fraction']:.1%}, still >= 0.07 {out['fraction_at_or_above_0.07']:.1%}, "
-        f"still >= 0.1 {out['fraction_at_or_above_0.1']:.1%}  (wrote {path})"
+        f"still >= 0.1 {out['fraction_at_or_above_0.1']:.1%}, "
+        f"still walking {out['fraction_walking']:.1%}  (wrote {path})"
     )
     return EXIT_OK
 

@@ -42,7 +42,15 @@ import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import STANDARD_LINES, counts_at_lines, final_counts, line_label, short_label
+from mjxcpg.metrics import (
+    STANDARD_LINES,
+    WALKING,
+    counts_at_lines,
+    final_counts,
+    line_label,
+    outcomes,
+    short_label,
+)
 
 CONFIG_FILE = "config.json"
 
@@ -286,6 +294,32 @@ class Shown:
     paths: list[Path]
     damaged: list[str]
     missing: list[str] = field(default_factory=list)  # per algorithm, seeds not (fully) run
+    extras: dict = field(default_factory=dict)  # per algorithm, per seed: compare.run_extras
+
+
+def format_extras(extras: dict, cfg: CompareConfig) -> str:
+    """Distinct walking gaits and repeated evaluations per algorithm: median [IQR] over seeds."""
+    from mjxcpg.metrics import DISTINCT_RADIUS, REPEAT_TOL
+
+    if not extras:
+        return ""
+    head = f"{'algorithm':12s} {'distinct walking gaits':>26s} {'repeats':>22s}"
+    text = [head, "-" * len(head)]
+    for algo in cfg.algos:
+        runs = extras.get(algo)
+        if not runs:
+            continue
+        cells = []
+        for key in ("distinct_walking", "repeats"):
+            v = np.array([r[key] for r in runs], float)
+            q25, q50, q75 = np.percentile(v, [25, 50, 75])
+            cells.append(f"{q50:.0f} [{q25:.0f}, {q75:.0f}]")
+        text.append(f"{algo:12s} {cells[0]:>26s} {cells[1]:>22s}")
+    text.append(
+        f"distinct: walking sets >= 0.07 thinned to {DISTINCT_RADIUS:g} apart in the unit cube; "
+        f"repeats: evaluations within {REPEAT_TOL:g} of an earlier one"
+    )
+    return "\n".join(text)
 
 
 def timing_file(shard: Shard) -> str:
@@ -423,7 +457,10 @@ def _load_run(path: Path, algo: str, seed: int):
 
 
 def load_rewards(
-    out: Path | Sequence[Path], cfg: CompareConfig, skip_damaged: bool = False
+    out: Path | Sequence[Path],
+    cfg: CompareConfig,
+    skip_damaged: bool = False,
+    extras: dict | None = None,
 ) -> tuple[dict[str, list[np.ndarray]], list[str]]:
     """Every run's rewards per algorithm (seed order), from one or several directories.
 
@@ -460,8 +497,36 @@ def load_rewards(
                     f"{algo} seed {seed} is in {p0} and {p1} with different evaluations; "
                     "merge only shards of one comparison"
                 )
-        rewards.setdefault(algo, []).append(h0.reward)
+        rewards.setdefault(algo, []).append(run_outcomes(h0))
+        if extras is not None:  # per run, in seed order as the rewards
+            extras.setdefault(algo, []).append(run_extras(h0, cfg.budget))
     return rewards, damaged
+
+
+def run_extras(history, budget: int) -> dict:
+    """What a count cannot show, in a run's first `budget` evaluations: distinct walking gaits
+    (`metrics.distinct` of the walking sets >= 0.07) and repeats (`metrics.repeats`)."""
+    from mjxcpg.metrics import WALKING_REWARD, distinct, repeats
+
+    u = history["U"][:budget]
+    rec = run_outcomes(history)[:budget]
+    walking = (rec["reward"] >= WALKING_REWARD) & rec["walking"]
+    return {
+        "distinct_walking": distinct(u, rec["reward"], walking),
+        "repeats": repeats(u),
+        "evaluations": len(u),
+    }
+
+
+def run_outcomes(history) -> np.ndarray:
+    """A run's outcome records (`metrics.outcomes`): reward and walking per evaluation."""
+    walking = history["walking"] if "walking" in history.field_names else None
+    return outcomes(history.reward, walking)
+
+
+def all_lines(cfg: CompareConfig) -> tuple:
+    """The lines every count table, test and figure shows: the configured ones and walking."""
+    return (*cfg.lines, WALKING)
 
 
 def _counts_at(rewards: dict[str, list[np.ndarray]], cp: int, line: float):
@@ -479,7 +544,7 @@ def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> lis
 
     rows = []
     for cp in cfg.checkpoints:
-        for line in cfg.lines:
+        for line in all_lines(cfg):
             for algo, vals in _counts_at(rewards, cp, line).items():
                 if vals:
                     rows.append(
@@ -504,7 +569,7 @@ def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list
     from mjxcpg.stats import pairwise
 
     rows = []
-    for line in cfg.lines:
+    for line in all_lines(cfg):
         counts = {a: v for a, v in _counts_at(rewards, cfg.budget, line).items() if len(v) >= 2}
         for r in pairwise(counts):
             rows.append({"line": line, "evaluations": cfg.budget, **r})
@@ -513,10 +578,10 @@ def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list
 
 def _cell(r: dict | None) -> str:
     if r is None:
-        return f"{'-':>22s}"
+        return f"{'-':>24s}"
     if r["seeds"] > 1:
-        return f"{r['median']:>9.1f} [{r['q25']:.1f}, {r['q75']:.1f}]".ljust(22)
-    return f"{r['median']:>22.0f}"
+        return f"{r['median']:>11.1f} [{r['q25']:.1f}, {r['q75']:.1f}]".ljust(24)
+    return f"{r['median']:>24.0f}"
 
 
 def format_table(rows: list[dict], cfg: CompareConfig) -> str:
@@ -525,13 +590,13 @@ def format_table(rows: list[dict], cfg: CompareConfig) -> str:
     Over several seeds a cell is the median [25th, 75th percentile] of the count.
     """
     head = f"{'algorithm':12s} {'evals':>5s} {'seeds':>5s}  " + "  ".join(
-        f"{line_label(x):>22s}" for x in cfg.lines
+        f"{line_label(x):>24s}" for x in all_lines(cfg)
     )
     text = [head, "-" * len(head)]
     key = {(r["algorithm"], r["evaluations"], r["line"]): r for r in rows}
     for algo in cfg.algos:
         for cp in cfg.checkpoints:
-            found = [key.get((algo, cp, line)) for line in cfg.lines]
+            found = [key.get((algo, cp, line)) for line in all_lines(cfg)]
             if any(found):
                 seeds = max(r["seeds"] for r in found if r)
                 cells = "  ".join(_cell(r) for r in found)
@@ -549,7 +614,7 @@ def format_tests(tests: list[dict], cfg: CompareConfig) -> str:
         f"one-sided Mann-Whitney U at {cfg.budget} evaluations, p-value of "
         '"row finds more than column" (Holm-adjusted per line in rank_tests.csv)'
     ]
-    for line in cfg.lines:
+    for line in all_lines(cfg):
         rows = [t for t in tests if t["line"] == line]
         names = [a for a in cfg.algos if any(t["a"] == a for t in rows)]
         if not names:
@@ -573,8 +638,9 @@ def plot(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig, out: Path) ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(cfg.lines), figsize=(4.2 * len(cfg.lines), 3.6))
-    for ax, line in zip(np.atleast_1d(axes), cfg.lines, strict=True):
+    lines = all_lines(cfg)
+    fig, axes = plt.subplots(1, len(lines), figsize=(4.2 * len(lines), 3.6))
+    for ax, line in zip(np.atleast_1d(axes), lines, strict=True):
         for algo, runs in rewards.items():
             n = min(len(r) for r in runs)
             c = np.stack([counts_at_lines(r[:n], [line])[line] for r in runs])
@@ -623,7 +689,8 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
     out = Path(out) if out is not None else dirs[0]
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is a file, not a directory")
-    rewards, damaged = load_rewards(dirs, cfg, skip_damaged)
+    extras: dict = {}
+    rewards, damaged = load_rewards(dirs, cfg, skip_damaged, extras)
     if not rewards:
         raise RunError(f"{', '.join(map(str, dirs))} hold(s) no finished runs yet")
     rows = count_table(rewards, cfg)
@@ -639,4 +706,4 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
         for algo in cfg.algos
         if n_done.get(algo, 0) < cfg.seeds
     ]
-    return Shown(cfg, rows, tests, paths, damaged, missing)
+    return Shown(cfg, rows, tests, paths, damaged, missing, extras)

@@ -8,7 +8,18 @@ from dataclasses import asdict
 from typing import Any
 
 # The keys `--resume` compares, in the order a mismatch is reported.
-KEYS = ("algorithm", "options", "seed", "dim", "walk", "backend", "space", "model", "version")
+KEYS = (
+    "algorithm",
+    "options",
+    "seed",
+    "dim",
+    "walk",
+    "backend",
+    "space",
+    "model",
+    "gait",
+    "version",
+)
 
 
 def package_version() -> str:
@@ -19,10 +30,13 @@ def package_version() -> str:
 
 
 def walk_context(evaluator) -> dict[str, Any]:
-    """The evaluator's part: walk config, resolved backend, search space, model file and hash."""
+    """The evaluator's part: walk config, resolved backend, search space, model file and hash,
+    and the walking definition its walks' `walking` verdicts follow."""
+    from mjxcpg import gait
     from mjxcpg.robot import model_identity
 
     return {
+        "gait": gait.definition(),
         "walk": asdict(evaluator.cfg),
         "backend": evaluator.backend,
         "space": evaluator.space.to_dict(),

@@ -71,7 +71,9 @@ _SLAVES = (
 CPG_JOINTS = tuple(s.joint for s in _SLAVES)
 _unknown = [j for j in CPG_JOINTS if j not in DRIVEN_JOINTS]
 if _unknown:
-    raise ValueError(f"CPG joints {_unknown} are not driven joints of the model (constants.DRIVEN_JOINTS)")
+    raise ValueError(
+        f"CPG joints {_unknown} are not driven joints of the model (constants.DRIVEN_JOINTS)"
+    )
 
 N_OUT = len(CPG_JOINTS)
 N_GAIN = 6

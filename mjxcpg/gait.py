@@ -9,9 +9,11 @@ both feet rarely airborne at once, and each foot moving forward mostly while lif
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
+from flax import struct
 
 from mjxcpg import constants as C
 
@@ -23,32 +25,191 @@ MIN_LIFTS = 3  # lifts of each foot for a walk (a 6 s walk at ~1 Hz has about 5)
 MIN_ALTERNATION = 0.75  # L R L R …, allowing for an occasional missed or double step
 MAX_BOTH_AIR = 0.05  # fraction of the walk with both feet up: more is hopping
 MIN_AIR_TRAVEL = 0.5  # a walking foot moves forward mostly while lifted; a shuffling one slides
+# A loaded sole of a walking NAO stays put: the larger foot's slip path, per second walked (m/s).
+# Chosen from measurement (the README, "What counts as walking").
+MAX_SLIP_RATE = 0.02
 
 
-def _sole_corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
-    half = model.geom_size[geom]
-    signs = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)])
-    return data.geom_xpos[geom] + (signs * half) @ data.geom_xmat[geom].reshape(3, 3).T
+def definition() -> dict:
+    """The walking definition's numbers: what a run records, so a resume under another refuses."""
+    return {
+        "lift_height": LIFT_HEIGHT,
+        "min_lift_steps": MIN_LIFT_STEPS,
+        "min_lifts": MIN_LIFTS,
+        "min_alternation": MIN_ALTERNATION,
+        "max_both_air": MAX_BOTH_AIR,
+        "min_air_travel": MIN_AIR_TRAVEL,
+        "max_slip_rate": MAX_SLIP_RATE,
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# The gait, measured inside every walk. One definition, written once for NumPy and JAX (`xp`):
+# the native backend folds `update` over its batch between control steps, the MJX rollout folds
+# it inside its scan, and `analyse` folds it over a trajectory's samples. Each sample is the
+# sole boxes' pose once per control step; the backends read the pose MuJoCo computed in the
+# control step's last physics step (2 ms before its end: no extra kinematics in the hot loop),
+# `analyse` the exact pose after it, so the two agree to that 2 ms shift of the samples.
+
+
+@struct.dataclass
+class GaitAccum:
+    """Running gait statistics of one walk (or a batch: every field gains a leading axis)."""
+
+    corners: Any  # (2, 4, 3) the previous sample's sole corners (left, right)
+    air: Any  # (2,) bool: each foot up at the previous sample
+    run: Any  # (2,) int32: control steps the current air phase has lasted
+    lifts: Any  # (2,) int32: air phases of at least MIN_LIFT_STEPS
+    air_steps: Any  # (2,) int32: samples with the foot up
+    slip: Any  # (2,) m the loaded sole's lowest material point slid along the floor
+    travel: Any  # (2,) m of |forward motion| of each sole
+    air_travel: Any  # (2,) m of it made with the foot up (at either end of the sample step)
+    both_air: Any  # int32: samples with both feet up
+    last: Any  # int32: foot of the latest lift (-1: none yet)
+    switches: Any  # int32: consecutive lifts made by alternate feet
+
+
+def sole_corners_from_pose(xpos, xmat, half, xp=np):
+    """The 4 bottom corners of each sole box from its pose: xpos (..., 2, 3), xmat (..., 2, 9),
+    half-sizes (2, 3); (..., 2, 4, 3)."""
+    signs = xp.asarray(_CORNER_SIGNS)  # (4, 3)
+    local = signs[None, :, :] * half[:, None, :]  # (2, 4, 3)
+    rot = xmat.reshape(xmat.shape[:-1] + (3, 3))  # (..., 2, 3, 3)
+    return xpos[..., :, None, :] + xp.einsum("...fij,fcj->...fci", rot, local)
+
+
+_CORNER_SIGNS = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)])
+
+
+def start(corners, xp=np) -> GaitAccum:
+    """Statistics of a walk that has not moved yet, its soles at `corners` (..., 2, 4, 3)."""
+    lead = corners.shape[:-3]
+    zi = lambda *s: xp.zeros(lead + s, xp.int32)  # noqa: E731
+    zf = lambda *s: xp.zeros(lead + s, corners.dtype)  # noqa: E731
+    return GaitAccum(
+        corners=corners,
+        air=corners[..., 2].min(axis=-1) > LIFT_HEIGHT,
+        run=zi(2),
+        lifts=zi(2),
+        air_steps=zi(2),
+        slip=zf(2),
+        travel=zf(2),
+        air_travel=zf(2),
+        both_air=zi(),
+        last=zi() - 1,
+        switches=zi(),
+    )
+
+
+def _take_corner(c, idx, xp):
+    """c (..., 2, 4, 3) at corner idx (..., 2): (..., 2, 3)."""
+    return xp.take_along_axis(c, idx[..., None, None], axis=-2)[..., 0, :]
+
+
+def update(g: GaitAccum, corners, xp=np) -> GaitAccum:
+    """Fold one sample of the soles' corners (..., 2, 4, 3) into the statistics."""
+    air = corners[..., 2].min(axis=-1) > LIFT_HEIGHT  # (..., 2)
+    down = ~air & ~g.air
+    # the sole's lowest material point: rolling over a heel or toe edge moves the contact point,
+    # not the material, so only real sliding counts
+    low = xp.argmin(g.corners[..., 2], axis=-1)  # (..., 2)
+    moved = _take_corner(corners, low, xp) - _take_corner(g.corners, low, xp)
+    slide = xp.sqrt(moved[..., 0] ** 2 + moved[..., 1] ** 2)
+    dx = xp.abs(corners[..., 0].mean(axis=-1) - g.corners[..., 0].mean(axis=-1))
+    up = air | g.air
+    run = xp.where(air, g.run + 1, 0)
+    new = run == MIN_LIFT_STEPS  # a lift counts once it has lasted MIN_LIFT_STEPS
+    last, switches = g.last, g.switches
+    for k in (0, 1):  # the left foot first, as `analyse` orders lifts starting together
+        switches = switches + (new[..., k] & (last >= 0) & (last != k)).astype(xp.int32)
+        last = xp.where(new[..., k], k, last)
+    return GaitAccum(
+        corners=corners,
+        air=air,
+        run=run.astype(xp.int32),
+        lifts=g.lifts + new.astype(xp.int32),
+        air_steps=g.air_steps + air.astype(xp.int32),
+        slip=g.slip + xp.where(down, slide, 0.0),
+        travel=g.travel + dx,
+        air_travel=g.air_travel + xp.where(up, dx, 0.0),
+        both_air=g.both_air + (air[..., 0] & air[..., 1]).astype(xp.int32),
+        last=last,
+        switches=switches,
+    )
+
+
+# What each walk records of its gait (History fields, `table` columns, `evaluate --json` keys).
+# Per foot _l / _r: lifts, air time (s), slip path of the loaded sole (m), forward travel in the
+# air and in stance (m); both_air and alternation as in GaitStats; slip, the larger foot's.
+GAIT_FIELDS = (
+    "lifts_l",
+    "lifts_r",
+    "air_time_l",
+    "air_time_r",
+    "slip_l",
+    "slip_r",
+    "air_dx_l",
+    "air_dx_r",
+    "stance_dx_l",
+    "stance_dx_r",
+    "both_air",
+    "alternation",
+    "slip",
+    "walking",
+)
+
+
+def is_walking(lifts, alternation, both_air, air_share, slip_rate, xp=np):
+    """The walking definition (module docstring): lifts (..., 2), air_share (..., 2), the rest
+    (...,); slip_rate, the larger foot's slip per second walked (m/s)."""
+    return (
+        (lifts.min(axis=-1) >= MIN_LIFTS)
+        & (alternation >= MIN_ALTERNATION)
+        & (both_air <= MAX_BOTH_AIR)
+        & (air_share.min(axis=-1) >= MIN_AIR_TRAVEL)
+        & (slip_rate <= MAX_SLIP_RATE)
+    )
+
+
+def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
+    """The GAIT_FIELDS of walks that took `steps` control steps of `dt` seconds."""
+    n = xp.maximum(steps, 1)
+    total = g.lifts.sum(axis=-1)
+    alternation = g.switches / xp.maximum(total - 1, 1)
+    both = g.both_air / n
+    share = xp.where(g.travel > 0, g.air_travel / xp.where(g.travel > 0, g.travel, 1.0), 0.0)
+    slip = g.slip.max(axis=-1)
+    walking = is_walking(g.lifts, alternation, both, share, slip / (n * dt), xp)
+    stance = g.travel - g.air_travel
+    return {
+        "lifts_l": g.lifts[..., 0],
+        "lifts_r": g.lifts[..., 1],
+        "air_time_l": g.air_steps[..., 0] * dt,
+        "air_time_r": g.air_steps[..., 1] * dt,
+        "slip_l": g.slip[..., 0],
+        "slip_r": g.slip[..., 1],
+        "air_dx_l": g.air_travel[..., 0],
+        "air_dx_r": g.air_travel[..., 1],
+        "stance_dx_l": stance[..., 0],
+        "stance_dx_r": stance[..., 1],
+        "both_air": both,
+        "alternation": alternation,
+        "slip": slip,
+        "walking": walking,
+    }
 
 
 def sole_corners(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     """World positions of the 4 bottom corners of each sole: (T, 2 feet, 4, 3)."""
     data = mujoco.MjData(model)
     geoms = [model.geom(C.LEFT_SOLE_GEOM).id, model.geom(C.RIGHT_SOLE_GEOM).id]
+    half = model.geom_size[geoms]
     out = np.zeros((len(qpos), 2, 4, 3))
     for t, q in enumerate(qpos):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        for k, g in enumerate(geoms):
-            out[t, k] = _sole_corners(model, data, g)
+        out[t] = sole_corners_from_pose(data.geom_xpos[geoms], data.geom_xmat[geoms], half)
     return out
-
-
-def _runs(mask: np.ndarray, min_len: int) -> list[tuple[int, int]]:
-    """(start, end) of the runs of True at least min_len long."""
-    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [(s, e) for s, e in zip(starts, ends, strict=True) if e - s >= min_len]
 
 
 @dataclass(frozen=True)
@@ -61,53 +222,41 @@ class GaitStats:
     air_travel: tuple[float, float]  # share of each foot's forward travel made in the air
     slip: tuple[float, float]  # m each sole's lowest point slid along the floor while down
     max_clearance: tuple[float, float]  # m, highest lowest-corner of each sole
-    walking: bool  # stepping (see `analyse`)
+    walking: bool  # stepping without sliding (see `analyse`)
+    air_time: tuple[float, float] = (0.0, 0.0)  # s each foot was up
+    air_dx: tuple[float, float] = (0.0, 0.0)  # m of forward travel made in the air
+    stance_dx: tuple[float, float] = (0.0, 0.0)  # m of it made with the sole down
 
     def as_dict(self) -> dict:
         """Plain types, for JSON."""
         return asdict(self)
 
 
-def analyse(model: mujoco.MjModel, qpos: np.ndarray) -> GaitStats:
-    """Gait statistics of a qpos trajectory (T, nq) at the control rate.
+def analyse(model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01) -> GaitStats:
+    """Gait statistics of a qpos trajectory (T, nq) at the control rate `dt`, its first row the
+    start: the same `update` the walks fold, over the exact sole poses of each row.
 
     Walking means: each foot lifts at least MIN_LIFTS times, the lifts alternate between the feet
-    (MIN_ALTERNATION), both feet are rarely up together (MAX_BOTH_AIR: not hopping), and each
-    foot makes most of its forward travel in the air (MIN_AIR_TRAVEL: not sliding or shuffling).
+    (MIN_ALTERNATION), both feet are rarely up together (MAX_BOTH_AIR: not hopping), each foot
+    makes most of its forward travel in the air (MIN_AIR_TRAVEL: not shuffling), and the loaded
+    soles do not slide (MAX_SLIP_RATE).
     """
     corners = sole_corners(model, qpos)
+    g = start(corners[0])
+    for c in corners[1:]:
+        g = update(g, c)
+    s = summary(g, len(qpos) - 1, dt)
     heights = corners[..., 2].min(axis=2)  # (T, 2)
-    air = heights > LIFT_HEIGHT
-    lifts = [_runs(air[:, k], MIN_LIFT_STEPS) for k in range(2)]
-    order = [k for _, k in sorted((s, k) for k in range(2) for s, _ in lifts[k])]
-    switches = [a != b for a, b in zip(order[:-1], order[1:], strict=True)]
-    alternation = float(np.mean(switches)) if switches else 0.0
-    t = np.arange(len(qpos) - 1)
-    slip, air_travel = [], []
-    for k in range(2):
-        down = ~air[1:, k] & ~air[:-1, k]
-        # the sole's lowest material point: rolling over a heel or toe edge moves the contact
-        # point, not the material, so only real sliding counts
-        c = corners[:-1, k, :, 2].argmin(axis=1)
-        step = np.linalg.norm(corners[t + 1, k, c, :2] - corners[t, k, c, :2], axis=1)
-        slip.append(float(step[down].sum()))
-        dx = np.abs(np.diff(corners[:, k, :, 0].mean(axis=1)))
-        up = air[1:, k] | air[:-1, k]
-        air_travel.append(float(dx[up].sum() / dx.sum()) if dx.sum() > 0 else 0.0)
-    both = float((air[:, 0] & air[:, 1]).mean()) if len(air) else 0.0
-    n = (len(lifts[0]), len(lifts[1]))
-    walking = (
-        min(n) >= MIN_LIFTS
-        and alternation >= MIN_ALTERNATION
-        and both <= MAX_BOTH_AIR
-        and min(air_travel) >= MIN_AIR_TRAVEL
-    )
+    share = np.where(g.travel > 0, g.air_travel / np.where(g.travel > 0, g.travel, 1.0), 0.0)
     return GaitStats(
-        lifts=n,
-        alternation=alternation,
-        both_air=both,
-        air_travel=(air_travel[0], air_travel[1]),
-        slip=(slip[0], slip[1]),
+        lifts=(int(s["lifts_l"]), int(s["lifts_r"])),
+        alternation=float(s["alternation"]),
+        both_air=float(s["both_air"]),
+        air_travel=(float(share[0]), float(share[1])),
+        slip=(float(s["slip_l"]), float(s["slip_r"])),
         max_clearance=(float(heights[:, 0].max()), float(heights[:, 1].max())),
-        walking=bool(walking),
+        walking=bool(s["walking"]),
+        air_time=(float(s["air_time_l"]), float(s["air_time_r"])),
+        air_dx=(float(s["air_dx_l"]), float(s["air_dx_r"])),
+        stance_dx=(float(s["stance_dx_l"]), float(s["stance_dx_r"])),
     )

@@ -2,6 +2,13 @@
 
 A reward >= 0.07 walks steadily, >= 0.1 walks well, < -0.1 fell. The report compares algorithms
 by how many of their first 1200 evaluations reach each line.
+
+Beside them, the walking line (`WALKING`): a reward >= 0.07 *and* a gait that walks
+(`gait.is_walking`, measured in the walk). On this model most sets that cross 0.07 slide or
+shuffle, so the walking line counts what the report's lines stand for.
+
+A count takes rewards (N,) or outcome records (`outcomes`: fields reward and walking); the
+walking line needs the records.
 """
 
 from __future__ import annotations
@@ -13,43 +20,115 @@ from mjxcpg.reward import STANDARD_LINES
 __all__ = [
     "LINE_LABELS",
     "STANDARD_LINES",
+    "WALKING",
     "counts_at_lines",
     "final_counts",
+    "outcomes",
     "line_label",
     "short_label",
 ]
 
-# How tables and figures name each standard line.
-LINE_LABELS = {-0.1: "fell (reward < -0.1)", 0.07: "reward >= 0.07", 0.1: "reward >= 0.1"}
+WALKING = "walking"  # the walking line: reward >= WALKING_REWARD and a walking gait
+WALKING_REWARD = 0.07  # the report's "walks steadily"
+
+# How tables and figures name each line.
+LINE_LABELS = {
+    -0.1: "fell (reward < -0.1)",
+    0.07: "reward >= 0.07",
+    0.1: "reward >= 0.1",
+    WALKING: "walking (>= 0.07, steps)",
+}
 
 
-def short_label(line: float) -> str:
+def short_label(line) -> str:
     """A progress line's name for a count: "<-0.1" for falls, ">=0.07" for a line reached."""
+    if line == WALKING:
+        return WALKING
     line = float(line)
     return f"<{line:g}" if line < 0 else f">={line:g}"
 
 
-def line_label(line: float) -> str:
+def line_label(line) -> str:
     """The label of a line: the standard one, or what the count means for any other."""
+    if line == WALKING:
+        return LINE_LABELS[WALKING]
     line = float(line)
     return LINE_LABELS.get(line, f"reward < {line}" if line < 0 else f"reward >= {line}")
 
 
-def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict[float, np.ndarray]:
-    """Cumulative counts vs evaluation index: >= line for a line >= 0, < line (falls) below 0.
+OUTCOME = np.dtype([("reward", np.float64), ("walking", bool)])
+
+
+def outcomes(reward, walking=None) -> np.ndarray:
+    """Outcome records (N,) of rewards and walking verdicts (None: a run recorded before the
+    gait was measured in the walk; nothing of it counts as walking)."""
+    r = np.asarray(reward, np.float64).reshape(-1)
+    out = np.zeros(len(r), OUTCOME)
+    out["reward"] = r
+    if walking is not None:
+        out["walking"] = np.asarray(walking, bool).reshape(-1)
+    return out
+
+
+def _split(rewards):
+    a = np.asarray(rewards)
+    if a.dtype.names:
+        return a["reward"].astype(np.float64).reshape(-1), a["walking"].reshape(-1)
+    return a.astype(np.float64).reshape(-1), None
+
+
+def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict:
+    """Cumulative counts vs evaluation index: >= line for a line >= 0, < line (falls) below 0,
+    and for `WALKING` the walking sets >= 0.07 (rewards must then be `outcomes` records).
 
     Non-finite rewards (failed rollouts) never reach a positive line and count as falls.
     """
-    r = np.asarray(rewards, dtype=np.float64).reshape(-1)
+    r, walking = _split(rewards)
     out = {}
     for line in lines:
+        if line == WALKING:
+            if walking is None:
+                raise ValueError("the walking line needs outcome records (metrics.outcomes)")
+            out[WALKING] = np.cumsum((r >= WALKING_REWARD) & walking)
+            continue
         line = float(line)
         hit = (r >= line) if line >= 0 else ~(r >= line)
         out[line] = np.cumsum(hit)
     return out
 
 
-def final_counts(rewards, lines=STANDARD_LINES) -> dict[float, int]:
+def final_counts(rewards, lines=STANDARD_LINES) -> dict:
     """Total count at each line over all rewards given (see `counts_at_lines`)."""
     counts = counts_at_lines(rewards, lines)
     return {line: int(c[-1]) if len(c) else 0 for line, c in counts.items()}
+
+
+# Distinct gaits: a count at a line rewards piling samples into one basin, so sets are thinned
+# greedily, best first, keeping one only if it lies farther than DISTINCT_RADIUS from every kept
+# one in the unit cube (10 % of one parameter's range, or about 3 % of each of 10).
+DISTINCT_RADIUS = 0.1
+# A repeat: an evaluation within REPEAT_TOL (Euclidean, unit cube) of an earlier one. On a
+# deterministic reward it is a wasted walk, and it inflates every count.
+REPEAT_TOL = 1e-3
+
+
+def distinct(u, rewards, keep, radius: float = DISTINCT_RADIUS) -> int:
+    """How many of the sets where `keep` holds (unit-cube rows `u`) are distinct gaits."""
+    u = np.asarray(u, np.float64)[np.asarray(keep, bool)]
+    r = np.asarray(rewards, np.float64)[np.asarray(keep, bool)]
+    kept: list[np.ndarray] = []
+    for i in np.argsort(-r, kind="stable"):
+        if all(np.linalg.norm(u[i] - k) > radius for k in kept):
+            kept.append(u[i])
+    return len(kept)
+
+
+def repeats(u, tol: float = REPEAT_TOL) -> int:
+    """How many evaluations lie within `tol` of an earlier one (unit-cube rows, in order)."""
+    from scipy.spatial import cKDTree
+
+    u = np.asarray(u, np.float64)
+    if len(u) < 2:
+        return 0
+    pairs = cKDTree(u).query_pairs(tol, output_type="ndarray")
+    return int(len(np.unique(pairs.max(axis=1)))) if len(pairs) else 0

@@ -28,7 +28,8 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from mjxcpg import cpg, reward
+from mjxcpg import constants as C
+from mjxcpg import cpg, gait, reward
 from mjxcpg.robot import RobotIndex, stand_ctrl, stand_mjdata, stand_qpos
 
 
@@ -75,6 +76,8 @@ class Controls:
     cpg_high: jax.Array
     hip_pitch_qpos: jax.Array  # (2,) qpos addresses of LHipPitch, RHipPitch
     sole_sites: jax.Array  # (2,) site ids of the soles
+    sole_geoms: jax.Array  # (2,) geom ids of the sole boxes (left, right): the gait's samples
+    sole_half: jax.Array  # (2, 3) their half-sizes
 
     @classmethod
     def build(cls, model: mujoco.MjModel) -> Controls:
@@ -88,7 +91,23 @@ class Controls:
             cpg_high=jnp.asarray(model.jnt_range[jnt, 1], jnp.float32),
             hip_pitch_qpos=jnp.asarray(idx.hip_pitch_qpos),
             sole_sites=jnp.asarray(idx.sole_sites),
+            sole_geoms=jnp.asarray(sole_geoms(model)),
+            sole_half=jnp.asarray(model.geom_size[sole_geoms(model)], jnp.float32),
         )
+
+
+def sole_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Geom ids of the left and right sole boxes."""
+    return np.array([model.geom(C.LEFT_SOLE_GEOM).id, model.geom(C.RIGHT_SOLE_GEOM).id], np.int32)
+
+
+def sole_corners(data, ctl: Controls, xp=jnp):
+    """The soles' bottom corners (..., 2, 4, 3) from geom poses in `data` (MJX or host arrays)."""
+    xpos = data.geom_xpos[..., ctl.sole_geoms, :]
+    xmat = data.geom_xmat[..., ctl.sole_geoms, :, :]
+    return gait.sole_corners_from_pose(
+        xpos, xmat.reshape(xmat.shape[:-2] + (9,)), ctl.sole_half, xp
+    )
 
 
 def blend(step, ramp_steps: int):
@@ -129,6 +148,7 @@ class WalkState:
     steps: jax.Array  # int32
     alive: jax.Array  # bool
     diverged: jax.Array  # bool
+    gait: gait.GaitAccum  # the gait so far, one sample per control step taken
 
 
 @struct.dataclass
@@ -141,6 +161,21 @@ class WalkResult:
     steps: jax.Array
     dx: jax.Array
     dy: jax.Array
+    # the gait, measured in the walk (gait.GAIT_FIELDS; gait.summary says what each is)
+    lifts_l: jax.Array
+    lifts_r: jax.Array
+    air_time_l: jax.Array
+    air_time_r: jax.Array
+    slip_l: jax.Array
+    slip_r: jax.Array
+    air_dx_l: jax.Array
+    air_dx_r: jax.Array
+    stance_dx_l: jax.Array
+    stance_dx_r: jax.Array
+    both_air: jax.Array
+    alternation: jax.Array
+    slip: jax.Array
+    walking: jax.Array
 
     def as_dict(self) -> dict:
         """Fields by name (the search loop records every one)."""
@@ -152,6 +187,7 @@ class WalkResult:
     @classmethod
     def empty(cls, n: int) -> WalkResult:
         """Host results with every field allocated and zeroed (filled in as walks finish)."""
+        kind = {"walking": bool, "lifts_l": np.int32, "lifts_r": np.int32}
         return cls(
             reward=np.zeros(n, np.float64),
             fell=np.zeros(n, bool),
@@ -159,6 +195,7 @@ class WalkResult:
             steps=np.zeros(n, np.int32),
             dx=np.zeros(n, np.float64),
             dy=np.zeros(n, np.float64),
+            **{f: np.zeros(n, kind.get(f, np.float64)) for f in gait.GAIT_FIELDS},
         )
 
     def put(self, rows, res: WalkResult, sel=...) -> None:
@@ -167,11 +204,12 @@ class WalkResult:
             getattr(self, f)[rows] = np.asarray(getattr(res, f))[sel]
 
 
-FIELDS = ("reward", "fell", "diverged", "steps", "dx", "dy")
+FIELDS = ("reward", "fell", "diverged", "steps", "dx", "dy", *gait.GAIT_FIELDS)
 
 
-def result(xy, xy0, fell, diverged, steps) -> WalkResult:
-    """Score walks from their final feet midpoint: the one scoring helper of both backends."""
+def result(xy, xy0, fell, diverged, steps, g: gait.GaitAccum, dt: float, xp=jnp) -> WalkResult:
+    """Score walks from their final feet midpoint and their gait: the one scoring helper of
+    both backends."""
     dx, dy = xy[..., 0] - xy0[..., 0], xy[..., 1] - xy0[..., 1]
     return WalkResult(
         reward=reward.reward(dx, dy, fell.astype(dx.dtype)),
@@ -180,6 +218,7 @@ def result(xy, xy0, fell, diverged, steps) -> WalkResult:
         steps=steps,
         dx=dx,
         dy=dy,
+        **gait.summary(g, steps, dt, xp),
     )
 
 
@@ -191,7 +230,7 @@ def stand_data(model: mujoco.MjModel) -> mjx.Data:
     return mjx.put_data(model, stand_mjdata(model), device=jax.local_devices()[0])
 
 
-def init(data0: mjx.Data, cfg: WalkConfig) -> WalkState:
+def init(data0: mjx.Data, cfg: WalkConfig, ctl: Controls) -> WalkState:
     """A walk at the stand pose, with the CPG at the configured start."""
     return WalkState(
         data=data0,
@@ -199,6 +238,7 @@ def init(data0: mjx.Data, cfg: WalkConfig) -> WalkState:
         steps=jnp.zeros((), jnp.int32),
         alive=jnp.ones((), bool),
         diverged=jnp.zeros((), bool),
+        gait=gait.start(sole_corners(data0, ctl), jnp),
     )
 
 
@@ -236,10 +276,13 @@ def advance(
     # every step and is recomputed where it is read (`score` runs kinematics). A frozen walk
     # re-steps the same state each time, so it cannot drift or blow up.
     old = state.data
+    # the gait's sample: the soles' pose of the last substep's kinematics (gait.py)
+    g = gait.update(state.gait, sole_corners(data, ctl), jnp)
     data = data.replace(**{f: keep(getattr(data, f), getattr(old, f)) for f in _STATE_FIELDS})
     return WalkState(
         data=data,
         cpg=jax.tree.map(keep, cpg_state, state.cpg),
+        gait=jax.tree.map(keep, g, state.gait),
         steps=state.steps + take.astype(jnp.int32),
         alive=jnp.where(live, take & ~fallen, state.alive),
         diverged=state.diverged | (live & ~finite),
@@ -265,12 +308,15 @@ def run(
     return state
 
 
-def score(model: mjx.Model, state: WalkState, xy0: jax.Array, ctl: Controls) -> WalkResult:
-    """The report's reward of a walk as it stands now (final once it is frozen or done)."""
+def score(
+    model: mjx.Model, state: WalkState, xy0: jax.Array, ctl: Controls, dt: float
+) -> WalkResult:
+    """The report's reward and the gait of a walk as it stands now (final once it is frozen or
+    done); `dt` the control period."""
     # mjx.step leaves site positions of the state before its last substep; recompute them.
     data = mjx.kinematics(model, state.data)
     xy = reward.feet_midpoint(data.site_xpos, ctl.sole_sites)
-    return result(xy, xy0, ~state.alive, state.diverged, state.steps)
+    return result(xy, xy0, ~state.alive, state.diverged, state.steps, state.gait, dt)
 
 
 def start_xy(model: mujoco.MjModel) -> np.ndarray:
@@ -292,8 +338,8 @@ def rollout(
     n_sub: int,
 ) -> WalkResult:
     """A whole walk of one candidate, in one scan (the reference the chunked evaluator matches)."""
-    state = run(model, params, init(data0, cfg), ctl, cfg, n_sub, cfg.horizon)
-    return score(model, state, xy0, ctl)
+    state = run(model, params, init(data0, cfg, ctl), ctl, cfg, n_sub, cfg.horizon)
+    return score(model, state, xy0, ctl, cfg.control_dt)
 
 
 def trajectory(
@@ -312,5 +358,5 @@ def trajectory(
         s = advance(model, params, s, ctl, cfg, n_sub)
         return s, (s.data.qpos, s.data.ctrl[ctl.cpg_act])
 
-    state, (qpos, target) = jax.lax.scan(body, init(data0, cfg), None, length=cfg.horizon)
-    return score(model, state, xy0, ctl), qpos, target
+    state, (qpos, target) = jax.lax.scan(body, init(data0, cfg, ctl), None, length=cfg.horizon)
+    return score(model, state, xy0, ctl, cfg.control_dt), qpos, target

@@ -52,7 +52,7 @@ from mjxcpg.algorithms.base import Algorithm
 from mjxcpg.errors import ResumeMismatch, RunError, UsageError
 from mjxcpg.history import FORMAT, META_FILE, NONFINITE_REWARD, Batch, History, told_rewards
 from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import STANDARD_LINES, final_counts
+from mjxcpg.metrics import STANDARD_LINES, WALKING, final_counts, outcomes
 
 __all__ = ["NONFINITE_REWARD", "ResumeMismatch", "run_search", "sanitise_rewards"]
 
@@ -194,6 +194,9 @@ def _loop(algorithm, objective, budget, seed, history, progress) -> History:
     state = algorithm.init(key_init)
     done, number = 0, 0
     told_all: list[np.ndarray] = []
+    walking_all: list[
+        np.ndarray
+    ] = []  # the walks' walking verdicts, where the objective gives them
     n_nonfinite = 0
     while done < budget:
         key_ask, key_tell = jax.random.split(jax.random.fold_in(key_loop, number))
@@ -250,21 +253,25 @@ def _loop(algorithm, objective, budget, seed, history, progress) -> History:
         number += 1
         n_nonfinite += bad
         told_all.append(told)
+        walking_all.append(fields.get("walking", np.zeros(m, bool)))
         if progress is not None:
-            progress(_progress(algorithm, done, budget, told_all, n_nonfinite, wall, replay))
+            progress(
+                _progress(algorithm, done, budget, told_all, walking_all, n_nonfinite, wall, replay)
+            )
     return history
 
 
-def _progress(algorithm, done, budget, told_all, n_nonfinite, wall, replay):
+def _progress(algorithm, done, budget, told_all, walking_all, n_nonfinite, wall, replay):
     rewards = np.concatenate(told_all)
-    counts = final_counts(rewards, STANDARD_LINES)
+    records = outcomes(rewards, np.concatenate(walking_all))
+    counts = final_counts(records, (*STANDARD_LINES, WALKING))
     return {
         "algorithm": algorithm.name,
         "batch": len(told_all) - 1,
         "done": done,
         "budget": budget,
         "best_reward": float(rewards.max()),
-        "counts": counts,  # {-0.1: falls (< line), 0.07: >= line, 0.1: >= line}
+        "counts": counts,  # {-0.1: falls (< line), 0.07: >= line, 0.1: >= line, "walking": ...}
         "nonfinite": n_nonfinite,
         "wall_time": wall,
         "replayed": replay,

@@ -1,9 +1,9 @@
 """Uniform random parameter sets: what the default search space holds.
 
 `mjxcpg sweep -n 1200` draws n sets uniformly from the space, walks them all in one batch and
-reports the reward distribution, the counts at the report's standard lines, the fall fraction,
-and which of the qualified sets really walk (`gait.analyse`), with the best walker's parameters
-and, on request, a GIF of it.
+reports the reward distribution, the counts at the report's standard lines and the walking line,
+the fall fraction, and the gait of every qualified set (measured in its walk, no re-walk), with
+the best walker's parameters and, on request, a GIF of it.
 """
 
 from __future__ import annotations
@@ -16,16 +16,18 @@ import numpy as np
 
 from mjxcpg import gait
 from mjxcpg.context import walk_context
-from mjxcpg.metrics import STANDARD_LINES
+from mjxcpg.metrics import STANDARD_LINES, WALKING, WALKING_REWARD
 
 
-def summarise(rewards: np.ndarray, fell: np.ndarray) -> dict:
-    """Distribution and standard-line counts of a set of rewards."""
+def summarise(rewards: np.ndarray, fell: np.ndarray, walking: np.ndarray | None = None) -> dict:
+    """Distribution, standard-line and walking-line counts of a set of rewards."""
     q = np.percentile(rewards, [0, 10, 25, 50, 75, 90, 99, 100])
     low, steady, good = STANDARD_LINES
+    walking = np.zeros(len(rewards), bool) if walking is None else np.asarray(walking, bool)
     return {
         "n": int(len(rewards)),
         "fell_fraction": float(fell.mean()),
+        WALKING: int(((rewards >= WALKING_REWARD) & walking).sum()),
         "below_-0.1": int((rewards < low).sum()),
         "at_or_above_0.07": int((rewards >= steady).sum()),
         "at_or_above_0.1": int((rewards >= good).sum()),
@@ -59,14 +61,15 @@ def run_sweep(evaluator, n: int, seed: int, out: str | Path, render_best: bool =
     wall = time.perf_counter() - t0
     np.savez(out / "sweep.npz", params=x, names=np.array(ev.space.names), **res.as_dict())
 
-    summary = summarise(res.reward, res.fell)
+    summary = summarise(res.reward, res.fell, res.walking)
     summary.update(backend=ev.backend, seed=seed, wall_s=wall, diverged=int(res.diverged.sum()))
     summary["context"] = walk_context(ev)  # walk config, space, model file and hash, version
     qualified = np.flatnonzero(res.reward >= STANDARD_LINES[1])
     walkers = []
     for i in qualified[np.argsort(-res.reward[qualified])]:
-        stats = gait.analyse(ev.model, ev.trace(x[i]).qpos)
-        walkers.append({"index": int(i), "reward": float(res.reward[i]), **stats.as_dict()})
+        stats = {f: getattr(res, f)[i].item() for f in gait.GAIT_FIELDS}
+        stats["lifts"] = [stats["lifts_l"], stats["lifts_r"]]
+        walkers.append({"index": int(i), "reward": float(res.reward[i]), **stats})
     summary["qualified_gaits"] = walkers
     summary["walking_at_or_above_0.1"] = sum(
         w["walking"] and w["reward"] >= STANDARD_LINES[2] for w in walkers
@@ -109,8 +112,8 @@ def report(s: dict) -> list[str]:
     ]
     walkers = s["qualified_gaits"]
     lines.append(
-        f"of the {len(walkers)} sets >= 0.07, {sum(w['walking'] for w in walkers)} walk "
-        f"(feet alternately leave the floor); {s['walking_at_or_above_0.1']} of them reach 0.1"
+        f"walking: {s[WALKING]} (of the {len(walkers)} sets >= 0.07, the ones that step without "
+        f"sliding); {s['walking_at_or_above_0.1']} of them reach 0.1"
     )
     if "best_walker" in s:
         b = s["best_walker"]

@@ -1,8 +1,9 @@
 """Every evaluation of a run or a comparison as one flat table (CSV, or Parquet with pandas).
 
 One row per evaluation: algorithm, seed, index, batch, every searched parameter in physical
-units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged and
-the wall time of the batch it was walked in. A comparison gives the rows of every run in it,
+units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged, the
+gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.gait`) and the
+wall time of the batch it was walked in. A comparison gives the rows of every run in it,
 algorithm by algorithm, seed by seed.
 """
 
@@ -16,7 +17,30 @@ import numpy as np
 
 from mjxcpg.errors import UsageError
 
-RESULT_COLUMNS = ("reward", "fell", "steps", "dx", "dy", "diverged")
+# the report's outcome, then the gait measured in the walk (gait.GAIT_FIELDS: `walking` and `slip`
+# first, the larger foot's slip path in m); a run recorded before 0.3 has only the first six
+RESULT_COLUMNS = (
+    "reward",
+    "fell",
+    "steps",
+    "dx",
+    "dy",
+    "diverged",
+    "walking",
+    "slip",
+    "lifts_l",
+    "lifts_r",
+    "air_time_l",
+    "air_time_r",
+    "slip_l",
+    "slip_r",
+    "air_dx_l",
+    "air_dx_r",
+    "stance_dx_l",
+    "stance_dx_r",
+    "both_air",
+    "alternation",
+)
 FORMATS = (".csv", ".parquet")
 PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
 

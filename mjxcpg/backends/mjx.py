@@ -87,7 +87,7 @@ class MJXBackend(Backend):
         self.buckets = tuple(sorted({ndev * math.ceil(b / ndev) for b in self.buckets}))
         self.sharding = batch_sharding()
         self._mx = mjx.put_model(model, device=jax.local_devices()[0])  # not process 0's
-        self._start = rollout.init(rollout.stand_data(model), cfg)
+        self._start = rollout.init(rollout.stand_data(model), cfg, self.ctl)
         self._start_host = jax.tree.map(np.asarray, self._start)
         self._model_bytes = model_bytes(model)
         self._horizon = np.int32(cfg.horizon)  # traced: every horizon shares the programs
@@ -105,7 +105,7 @@ class MJXBackend(Backend):
         def chunk(p, s, fresh, horizon):
             s = jax.tree.map(lambda a, b: jnp.where(fresh, a, b), start, s)
             s = rollout.run(mx, p, s, ctl, cfg, n_sub, k, horizon)
-            return s, rollout.score(mx, s, xy0, ctl)
+            return s, rollout.score(mx, s, xy0, ctl, cfg.control_dt)
 
         return jax.jit(jax.vmap(chunk, in_axes=(0, 0, 0, None)), out_shardings=self.sharding)
 

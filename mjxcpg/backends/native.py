@@ -13,9 +13,10 @@ import mujoco.batch
 import numpy as np
 
 from mjxcpg import constants as C
-from mjxcpg import cpg, reward, rollout
+from mjxcpg import cpg, gait, reward, rollout
 from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
 from mjxcpg.cpg import CPGParams
+from mjxcpg.robot import stand_mjdata
 from mjxcpg.rollout import WalkResult
 
 # MuJoCo C resets a simulation whose qpos, qvel or qacc turns bad and counts a warning; a rise in
@@ -46,6 +47,11 @@ class NativeBackend(Backend):
     def __init__(self, model, cfg, buckets, chunk, nthread=0):
         super().__init__(model, cfg, buckets, chunk, nthread)
         ctl = self.ctl
+        stand = stand_mjdata(model)
+        geoms = np.asarray(ctl.sole_geoms)
+        self._corners0 = gait.sole_corners_from_pose(
+            stand.geom_xpos[geoms], stand.geom_xmat[geoms], np.asarray(ctl.sole_half, np.float64)
+        )
         self._control = jax.jit(
             jax.vmap(
                 lambda p, s, h, t: rollout.control(p, s, h, t, ctl, cfg),
@@ -148,12 +154,15 @@ class NativeBackend(Backend):
         # outputs are copied out only for fields bound before the call that computes them
         site_xpos = sim.bind("site_xpos")
         sites = np.asarray(self.ctl.sole_sites)
+        soles = _Soles(sim, self.ctl)  # the gait's samples: the sole boxes' poses
         if qpos_noise is not None:
             qpos += qpos_noise
             sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
             xy0 = reward.feet_midpoint(site_xpos, sites)
+            g = gait.start(soles.corners(np.arange(n)))
         else:
             xy0 = np.broadcast_to(self.xy0, (n, 2))
+            g = gait.start(np.broadcast_to(self._corners0, (n, 2, 4, 3)).copy())
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
         # Physics per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop
@@ -176,7 +185,12 @@ class NativeBackend(Backend):
                 hip[:n] = w.qpos[:, hip_adr]
                 cpg_state, target = self._control(params, cpg_state, hip, t)
                 target = np.asarray(target)  # one device-to-host copy per control step
-            w.step(np.flatnonzero(w.alive), target)
+            took = w.step(np.flatnonzero(w.alive), target)
+            if len(took):
+                rows = jax.tree.map(lambda a: a[took], g)  # noqa: B023
+                new = gait.update(rows, soles.corners(took))
+                for leaf, part in zip(jax.tree.leaves(g), jax.tree.leaves(new), strict=True):
+                    leaf[took] = part
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
         alive, diverged, steps = w.alive, w.diverged, w.steps
@@ -184,7 +198,22 @@ class NativeBackend(Backend):
             final.update({f: sim.bind(f).copy() for f in ("qpos", "qvel", "act", "ctrl")})
         sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
         xy = reward.feet_midpoint(site_xpos, sites)
-        return rollout.result(xy, xy0, ~alive, diverged, steps)
+        return rollout.result(xy, xy0, ~alive, diverged, steps, g, self.cfg.control_dt, np)
+
+
+class _Soles:
+    """The sole boxes' corners of the walks in a `mujoco.batch` call, from the poses MuJoCo
+    computed in each walk's last physics step (bound before stepping, so they are copied out)."""
+
+    def __init__(self, sim, ctl):
+        self.xpos, self.xmat = sim.bind("geom_xpos"), sim.bind("geom_xmat")
+        self.geoms = np.asarray(ctl.sole_geoms)
+        self.half = np.asarray(ctl.sole_half, np.float64)
+
+    def corners(self, ids: np.ndarray) -> np.ndarray:
+        xpos = self.xpos[ids][:, self.geoms]
+        xmat = self.xmat[ids][:, self.geoms].reshape(len(ids), 2, 9)
+        return gait.sole_corners_from_pose(xpos, xmat, self.half)
 
 
 def _open_loop(params, cpg_state, t0, length: int, ctl, cfg):
@@ -213,8 +242,8 @@ class _Walks:
     def _bad(self) -> np.ndarray:
         return self.sim.warning[:, _BAD_WARNINGS, 1].sum(axis=1).copy()
 
-    def step(self, ids: np.ndarray, target: np.ndarray) -> None:
-        """One control step of walks `ids` with targets (n or more, nu)."""
+    def step(self, ids: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """One control step of walks `ids` with targets (n or more, nu); the ids that took it."""
         # MuJoCo C zeroes a non-finite control and carries on; MJX's state turns non-finite.
         # Either way the walk diverged: it ends here, before the bad control is applied.
         sane = np.isfinite(target[ids]).all(axis=1)
@@ -223,7 +252,7 @@ class _Walks:
             self.alive[ids[~sane]] = False
             ids = ids[sane]
         if len(ids) == 0:
-            return
+            return ids
         self.ctrl[ids] = target[ids]
         saved = self.state[ids].copy()
         try:
@@ -241,3 +270,4 @@ class _Walks:
         self.steps[ids[ok]] += 1
         fallen = reward.is_fallen(self.qpos[ids, 0:3], self.qpos[ids, 3:7])
         self.alive[ids] = ok & ~fallen
+        return ids[ok]
