@@ -36,7 +36,8 @@
     LWristYaw 0, RWristYaw 0            the arms below the shoulder: only ShoulderPitch swings
   Why: ten degrees of freedom (nv 30 to 20, nu 23 to 13) cost MuJoCo and MJX time every physics
   step for joints whose servos (kp 5-18 N m/rad, against arm inertias of 1e-5 to 1e-4 kg m2)
-  keep them within a few mrad of their targets. What welding changes in the walks is measured
+  keep them within 26-50 mrad (1.5-2.9 deg) of their targets while the README walkers walk on
+  nao_v2.xml. What welding changes in the walks is measured
   against nao_v2.xml in the README ("The welded model").
 -->
 <mujoco model="nao_h25_v5">

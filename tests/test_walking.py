@@ -1,0 +1,113 @@
+"""The gait measured inside every walk, the walking definition, and the walking line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mjxcpg import constants as C
+from mjxcpg import gait, metrics
+from mjxcpg.evaluator import Evaluator
+from mjxcpg.robot import load_model
+
+WALKERS = np.array(
+    [
+        w["params"]
+        for w in json.loads(
+            (C.ASSET_DIR.parent.parent / "experiments" / "walkers.json").read_text()
+        )["walkers"]
+    ]
+)
+
+
+@pytest.fixture(scope="module")
+def native():
+    return Evaluator(backend="native")
+
+
+@pytest.fixture(scope="module")
+def walked(native):
+    return native(WALKERS)
+
+
+def test_in_walk_gait_matches_analyse_of_the_trace(native, walked):
+    """The walks sample the soles 2 ms before each control step ends, `analyse` after it: lifts
+    within one, slip within 1 cm, the same walking verdict."""
+    for i, x in enumerate(WALKERS):
+        st = gait.analyse(native.model, native.trace(x).qpos)
+        assert abs(int(walked.lifts_l[i]) - st.lifts[0]) <= 1
+        assert abs(int(walked.lifts_r[i]) - st.lifts[1]) <= 1
+        np.testing.assert_allclose([walked.slip_l[i], walked.slip_r[i]], st.slip, atol=0.01)
+        assert bool(walked.walking[i]) == st.walking
+        assert walked.slip[i] == max(walked.slip_l[i], walked.slip_r[i])
+
+
+def test_readme_walkers_verdicts_on_the_welded_model(walked):
+    """Of the README walkers (found on nao_v2.xml), the welded model walks the last three; the
+    first slides 15-17 cm and falls."""
+    assert walked.walking.tolist() == [False, True, True, True]
+    assert walked.fell[0] and walked.slip[0] > 0.12
+
+
+def test_a_sliding_set_does_not_walk():
+    """The 0.2 model's best walker by reward (+0.31) steps, but slides 18-21 cm in 6 s: over
+    the slip limit, so not walking, though it alternates its lifts."""
+    path = C.MODEL_V2_XML
+    ev = Evaluator(backend="native", model=load_model(path), model_path=path)
+    r = ev(WALKERS[:1])
+    assert r.reward[0] > 0.25 and min(r.lifts_l[0], r.lifts_r[0]) >= gait.MIN_LIFTS
+    assert r.slip[0] / 6.0 > gait.MAX_SLIP_RATE
+    assert not r.walking[0]
+
+
+def test_a_set_that_never_lifts_a_foot_does_not_walk(native):
+    """Small gains: the robot sways in place with its soles down, no lifts, not walking."""
+    x = native.space.low.copy()
+    x[6:] = 0.0
+    r = native(x[None])
+    assert r.lifts_l[0] == 0 and r.lifts_r[0] == 0 and not r.walking[0]
+
+
+def test_mjx_and_native_measure_the_same_gait(native):
+    """Over the first 1.5 s of two walkers (before float32 and float64 part ways), MJX and
+    MuJoCo C count the same lifts and slides within 5 mm."""
+    from dataclasses import replace
+
+    cfg = replace(native.cfg, horizon=150)
+    a = Evaluator(backend="mjx", cfg=cfg)(WALKERS[2:4])
+    b = Evaluator(backend="native", cfg=cfg)(WALKERS[2:4])
+    np.testing.assert_array_equal(a.steps, b.steps)
+    for f in ("lifts_l", "lifts_r"):
+        assert np.abs(getattr(a, f).astype(int) - getattr(b, f)).max() <= 1, f
+    for f in ("slip_l", "slip_r", "air_dx_l", "air_dx_r"):
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), atol=0.005, err_msg=f)
+
+
+def test_the_walking_line_counts_walking_sets_at_or_above_0_07():
+    rec = metrics.outcomes([0.2, 0.08, 0.05, 0.3, -0.5], [True, True, True, False, False])
+    c = metrics.counts_at_lines(rec, (0.07, metrics.WALKING))
+    assert c[0.07].tolist() == [1, 2, 2, 3, 3]
+    assert c[metrics.WALKING].tolist() == [1, 2, 2, 2, 2]
+    with pytest.raises(ValueError, match="outcome records"):
+        metrics.counts_at_lines([0.2], (metrics.WALKING,))
+
+
+def test_repeats_count_evaluations_near_an_earlier_one():
+    u = np.array([[0.1] * 10, [0.5] * 10, [0.1 + 1e-5] * 10, [0.9] * 10, [0.5] * 10])
+    assert metrics.repeats(u) == 2
+    assert metrics.repeats(u[:2]) == 0
+
+
+def test_distinct_thins_near_duplicates():
+    u = np.array([[0.1] * 10, [0.1 + 0.01] * 10, [0.6] * 10])
+    assert metrics.distinct(u, [0.3, 0.2, 0.1], [True, True, True]) == 2
+    assert metrics.distinct(u, [0.3, 0.2, 0.1], [False, True, False]) == 1
+
+
+def test_resume_refuses_a_changed_walking_definition(monkeypatch):
+    from mjxcpg.context import differences
+
+    saved = {"gait": gait.definition()}
+    monkeypatch.setattr(gait, "MAX_SLIP_RATE", gait.MAX_SLIP_RATE / 2)
+    diff = differences(saved, {"gait": gait.definition()})
+    assert len(diff) == 1 and diff[0].startswith("gait.max_slip_rate")
