@@ -186,7 +186,9 @@ def test_the_table_gives_median_and_quartiles_and_the_rank_tests_cover_every_pai
     assert (row["q25"], row["q75"]) == tuple(np.percentile(vals, [25, 75]))
     pairs = {(t["a"], t["b"], t["line"]) for t in shown.tests}
     assert pairs == {
-        (a, b, x) for a, b in [("random", "ga"), ("ga", "random")] for x in (-0.1, 0.07, 0.1)
+        (a, b, x)
+        for a, b in [("random", "ga"), ("ga", "random")]
+        for x in (-0.1, 0.07, 0.1, "walking")
     }
     assert all(0.0 <= t["p"] <= t["p_holm"] <= 1.0 for t in shown.tests)
     text = format_tests(shown.tests, shown.cfg)
@@ -198,12 +200,16 @@ def test_the_fall_line_counts_falls_and_the_others_count_sets_reaching_them():
     """-0.1 counts rewards below it (a failed, non-finite walk is a fall), 0.07 and 0.1 the
     rewards at or above them, as `metrics.counts_at_lines` and the progress lines do."""
     from mjxcpg.compare import count_table
+    from mjxcpg.metrics import WALKING, outcomes
 
     r = np.array([-0.5, -0.2, np.nan, -0.1, 0.0, 0.08, 0.1, 0.3])
+    walks = np.array([0, 0, 0, 0, 1, 1, 0, 1], bool)  # the 0.0 walker is under the line
     cfg = CompareConfig(algos=["random"], seeds=1, budget=8, checkpoints=[4, 8])
-    rows = {(x["evaluations"], x["line"]): x["median"] for x in count_table({"random": [r]}, cfg)}
+    table = count_table({"random": [outcomes(r, walks)]}, cfg)
+    rows = {(x["evaluations"], x["line"]): x["median"] for x in table}
     assert rows[(4, -0.1)] == 3 and rows[(8, -0.1)] == 3  # -0.5, -0.2 and the NaN
     assert rows[(8, 0.07)] == 3 and rows[(8, 0.1)] == 2 and rows[(4, 0.07)] == 0
+    assert rows[(8, WALKING)] == 2 and rows[(4, WALKING)] == 0  # 0.08 and 0.3 walk
 
 
 def test_shards_cover_every_run_once_and_spread_each_algorithm():

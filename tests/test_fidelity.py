@@ -35,17 +35,22 @@ SERVO_JOINTS = (
 WALKERS = Path(__file__).resolve().parent.parent / "experiments" / "walkers.json"
 
 
+def _model_with(joint: str):
+    """The default model for a joint it drives; nao_v2.xml for one it welds."""
+    return C.MODEL_V2_XML if joint in C.IDLE_JOINTS else C.MODEL_XML
+
+
 @pytest.mark.parametrize("joint", SERVO_JOINTS)
 def test_unloaded_top_speed_is_naos(joint):
     """Gravity off, torso held, target stepped by 1 rad: top speed 0.8-1.15 x NAO's."""
-    r = fidelity.servo_step(C.MODEL_XML, joint, step=1.0)
+    r = fidelity.servo_step(_model_with(joint), joint, step=1.0)
     assert 0.8 <= r.top_speed / C.JOINT_VELOCITY[joint] <= 1.15, r
 
 
 @pytest.mark.parametrize("joint", SERVO_JOINTS)
 def test_joint_torque_stays_inside_the_motor_envelope(joint):
     """|tau + b*omega| <= eta*N*tau_stall (NAO's motor line) at every step of a 0.6 rad step."""
-    r = fidelity.servo_step(C.MODEL_XML, joint, step=0.6)
+    r = fidelity.servo_step(_model_with(joint), joint, step=0.6)
     assert r.envelope_excess <= 1e-3, r
 
 
@@ -77,11 +82,14 @@ def _walkers():
 
 
 @pytest.mark.parametrize("walker", _walkers(), ids=lambda w: f"reward{w['reward']:+.3f}")
-def test_reported_walkers_sink_under_2mm_and_do_not_creep(model, space, walker):
-    """Replayed on MuJoCo C, each reported walker still walks 6 s, and its soles hold."""
+def test_reported_walkers_sink_under_2mm_and_do_not_creep(space, walker):
+    """Replayed on MuJoCo C on the model they were found on (nao_v2.xml), each reported walker
+    still walks 6 s to its recorded reward, and its soles hold."""
     from mjxcpg.evaluator import Evaluator
+    from mjxcpg.robot import load_model
 
-    ev = Evaluator(space=space, backend="native", model=model)
+    model = load_model(C.MODEL_V2_XML)
+    ev = Evaluator(space=space, backend="native", model=model, model_path=C.MODEL_V2_XML)
     tr = ev.trace(np.array(walker["params"]))
     assert tr.result["reward"] == pytest.approx(walker["reward"], abs=1e-6)
     st = fidelity.contact_stats(model, tr.targets)

@@ -27,11 +27,16 @@ def _stats(ev, x):
     return tr, gait.analyse(ev.model, tr.qpos)
 
 
-def test_walker_walks(native):
+def test_walker_steps_but_its_creeping_soles_slide_past_the_limit(native, monkeypatch):
+    """On the 0.1 model (soles creeping at up to 15 mm/s) its walker lifts and alternates its
+    feet, but its loaded soles slide over MAX_SLIP_RATE: not walking. Without the slip limit
+    the rest of the definition calls it walking, so the slip is what drops it."""
     tr, st = _stats(native, WALKER)
     assert tr.result["reward"] >= 0.1 and not tr.result["fell"]
-    assert st.walking
-    assert min(st.lifts) >= gait.MIN_LIFTS
+    assert min(st.lifts) >= gait.MIN_LIFTS and st.alternation >= gait.MIN_ALTERNATION
+    assert max(st.slip) / 6.0 > gait.MAX_SLIP_RATE and not st.walking
+    monkeypatch.setattr(gait, "MAX_SLIP_RATE", np.inf)
+    assert gait.analyse(native.model, tr.qpos).walking
 
 
 def test_shuffler_is_not_walking(native):

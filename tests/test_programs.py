@@ -133,15 +133,14 @@ def test_the_mjx_chunk_program_equals_the_plain_jit_bit_for_bit(space):
     fresh = impl.place(np.ones(4, bool))
     state = impl.blank(4)
     stored = impl.program(4)
-    a = stored(p, state, fresh, impl._horizon)
-    b = impl._jit(p, state, fresh, impl._horizon)
-    a, b = jax.tree.leaves(a), jax.tree.leaves(b)
+    out = stored(p, state, fresh, impl._horizon)
+    a, b = jax.tree.leaves(out), jax.tree.leaves(impl._jit(p, state, fresh, impl._horizon))
     assert len(a) == len(b)
     for u, v in zip(a, b, strict=True):
         assert np.array_equal(np.asarray(u), np.asarray(v), equal_nan=True)
     # and the walks it scores are real walks: some steps taken, every result finite
-    steps = np.asarray(a[-3])  # WalkResult leaves end with steps, dx, dy
-    assert steps.min() >= 1 and np.isfinite(np.asarray(a[-6])).all()
+    res = out[1]
+    assert np.asarray(res.steps).min() >= 1 and np.isfinite(np.asarray(res.reward)).all()
 
 
 def test_the_mjx_programs_hash_the_modules_they_are_made_from_and_no_others():

@@ -151,7 +151,9 @@ def test_nonfinite_rewards_are_replaced_counted_and_recorded_raw(tmp_path):
     assert [p["done"] for p in seen] == [30, 60]
     assert seen[-1]["algorithm"] == "ga" and seen[-1]["budget"] == 60
     assert seen[-1]["best_reward"] == told.max()
-    assert seen[-1]["counts"] == final_counts(told)
+    counts = dict(seen[-1]["counts"])
+    assert counts.pop("walking") == 0  # this objective reports no gait: nothing counts as walking
+    assert counts == final_counts(told)
 
 
 def test_finished_batches_are_on_disk_when_the_objective_raises(tmp_path):
