@@ -87,7 +87,9 @@ class MJXBackend(Backend):
         self.buckets = tuple(sorted({ndev * math.ceil(b / ndev) for b in self.buckets}))
         self.sharding = batch_sharding()
         self._mx = mjx.put_model(model, device=jax.local_devices()[0])  # not process 0's
-        self._start = rollout.init(rollout.stand_data(model), cfg, self.ctl)
+        # one jitted call, not ~40 eager ops each compiled (1.3 s of a warm start, docs/speed.md)
+        ctl = self.ctl
+        self._start = jax.jit(lambda d: rollout.init(d, cfg, ctl))(rollout.stand_data(model))
         self._start_host = jax.tree.map(np.asarray, self._start)
         self._model_bytes = model_bytes(model)
         self._horizon = np.int32(cfg.horizon)  # traced: every horizon shares the programs
