@@ -260,3 +260,18 @@ def analyse(model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01) -> GaitSt
         air_dx=(float(s["air_dx_l"]), float(s["air_dx_r"])),
         stance_dx=(float(s["stance_dx_l"]), float(s["stance_dx_r"])),
     )
+
+
+def fold(g: GaitAccum, xpos, xmat, took, half) -> GaitAccum:
+    """Fold a block of samples into walks' statistics, in JAX (jit it; vmap over walks outside):
+    poses xpos (L, 2, 3) and xmat (L, 2, 9) of the soles, `took` (L,) whether the walk took that
+    control step (a sample of a step not taken leaves the statistics as they are)."""
+    import jax
+    import jax.numpy as jnp
+
+    def body(g, sample):
+        pos, mat, t = sample
+        new = update(g, sole_corners_from_pose(pos, mat, half, jnp), jnp)
+        return jax.tree.map(lambda a, b: jnp.where(t, a, b), new, g), None
+
+    return jax.lax.scan(body, g, (xpos, xmat, took))[0]

@@ -30,6 +30,9 @@ _BAD_WARNINGS = np.array(
 )
 
 
+# Control steps of sole poses folded into the gait statistics per jitted call (`gait.fold`).
+GAIT_BLOCK = 50
+
 # Batch sizes the jitted CPG step is padded to (each a compile of about a second).
 _CPG_BUCKETS = (8, 32, 128, 512)
 
@@ -47,6 +50,8 @@ class NativeBackend(Backend):
     def __init__(self, model, cfg, buckets, chunk, nthread=0):
         super().__init__(model, cfg, buckets, chunk, nthread)
         ctl = self.ctl
+        half = np.asarray(ctl.sole_half)
+        self._fold = jax.jit(jax.vmap(lambda g, p, m, t: gait.fold(g, p, m, t, half)))
         stand = stand_mjdata(model)
         geoms = np.asarray(ctl.sole_geoms)
         self._corners0 = gait.sole_corners_from_pose(
@@ -74,7 +79,7 @@ class NativeBackend(Backend):
     def prepare(self, sizes) -> None:
         """The jitted CPG program at each padded batch size (the physics needs no compile): the
         open-loop block, or the per-step call where blocks are off (the k != 0 path compiles
-        its per-step call on first use)."""
+        its per-step call on first use); and the gait's fold."""
         p0 = jax.tree.map(np.asarray, cpg.default_params())
         for b in sorted({self._padded(n) for n in sizes}):
             params = jax.tree.map(lambda a: np.broadcast_to(a, (b, *a.shape)), p0)  # noqa: B023
@@ -84,6 +89,10 @@ class NativeBackend(Backend):
             else:
                 hip = np.zeros((b, 2), np.float32)
                 jax.block_until_ready(self._control(params, state, hip, 0))
+            g = gait.start(np.broadcast_to(self._corners0, (b, 2, 4, 3)).astype(np.float32))
+            pos = np.zeros((b, GAIT_BLOCK, 2, 3), np.float32)
+            mat = np.zeros((b, GAIT_BLOCK, 2, 9), np.float32)
+            jax.block_until_ready(self._fold(g, pos, mat, np.zeros((b, GAIT_BLOCK), bool)))
 
     @staticmethod
     def _padded(n: int) -> int:
@@ -154,15 +163,16 @@ class NativeBackend(Backend):
         # outputs are copied out only for fields bound before the call that computes them
         site_xpos = sim.bind("site_xpos")
         sites = np.asarray(self.ctl.sole_sites)
-        soles = _Soles(sim, self.ctl)  # the gait's samples: the sole boxes' poses
+        soles = _Soles(sim, self.ctl, n, b)  # the gait's samples: the sole boxes' poses
         if qpos_noise is not None:
             qpos += qpos_noise
             sim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
             xy0 = reward.feet_midpoint(site_xpos, sites)
-            g = gait.start(soles.corners(np.arange(n)))
+            corners0 = soles.corners_now()[pad]
         else:
             xy0 = np.broadcast_to(self.xy0, (n, 2))
-            g = gait.start(np.broadcast_to(self._corners0, (n, 2, 4, 3)).copy())
+            corners0 = np.broadcast_to(self._corners0, (b, 2, 4, 3))
+        g = gait.start(np.asarray(corners0, np.float32))
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
         # Physics per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop
@@ -186,13 +196,13 @@ class NativeBackend(Backend):
                 cpg_state, target = self._control(params, cpg_state, hip, t)
                 target = np.asarray(target)  # one device-to-host copy per control step
             took = w.step(np.flatnonzero(w.alive), target)
-            if len(took):
-                rows = jax.tree.map(lambda a: a[took], g)  # noqa: B023
-                new = gait.update(rows, soles.corners(took))
-                for leaf, part in zip(jax.tree.leaves(g), jax.tree.leaves(new), strict=True):
-                    leaf[took] = part
+            if soles.record(took):  # a block of samples is full: fold it into the gait
+                g = self._fold(g, *soles.block())
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
+        if soles.pending:
+            g = self._fold(g, *soles.block())
+        g = jax.tree.map(lambda a: np.asarray(a)[:n], g)
         alive, diverged, steps = w.alive, w.diverged, w.steps
         if final is not None:  # the walks' last states (`walking_states`)
             final.update({f: sim.bind(f).copy() for f in ("qpos", "qvel", "act", "ctrl")})
@@ -202,18 +212,51 @@ class NativeBackend(Backend):
 
 
 class _Soles:
-    """The sole boxes' corners of the walks in a `mujoco.batch` call, from the poses MuJoCo
-    computed in each walk's last physics step (bound before stepping, so they are copied out)."""
+    """The sole boxes' poses of the walks in a `mujoco.batch` call, kept a block of control steps
+    at a time for `gait.fold` (one jitted call per block, not NumPy work every control step).
+    The poses are the ones MuJoCo computed in each walk's last physics step: the fields are bound
+    before stepping, so `mujoco.batch` copies them out."""
 
-    def __init__(self, sim, ctl):
+    def __init__(self, sim, ctl, n: int, rows: int, block: int = GAIT_BLOCK):
         self.xpos, self.xmat = sim.bind("geom_xpos"), sim.bind("geom_xmat")
         self.geoms = np.asarray(ctl.sole_geoms)
         self.half = np.asarray(ctl.sole_half, np.float64)
+        self.n, self.t = n, 0
+        # the soles' columns of the bound arrays seen flat: one gather per field and step
+        ngeom = self.xpos.shape[1]
+        self.flat_pos = self.xpos.reshape(n, ngeom * 3)
+        self.flat_mat = self.xmat.reshape(n, ngeom * 9)
+        self.cols_pos = (self.geoms[:, None] * 3 + np.arange(3)).ravel()
+        self.cols_mat = (self.geoms[:, None] * 9 + np.arange(9)).ravel()
+        self.pos = np.zeros((rows, block, 2, 3), np.float32)
+        self.mat = np.zeros((rows, block, 2, 9), np.float32)
+        self.took = np.zeros((rows, block), bool)
 
-    def corners(self, ids: np.ndarray) -> np.ndarray:
-        xpos = self.xpos[ids][:, self.geoms]
-        xmat = self.xmat[ids][:, self.geoms].reshape(len(ids), 2, 9)
-        return gait.sole_corners_from_pose(xpos, xmat, self.half)
+    def corners_now(self) -> np.ndarray:
+        """Every walk's sole corners (n, 2, 4, 3) from the poses as they stand."""
+        xmat = self.xmat[:, self.geoms].reshape(self.n, 2, 9)
+        return gait.sole_corners_from_pose(self.xpos[:, self.geoms], xmat, self.half)
+
+    @property
+    def pending(self) -> bool:
+        return self.t > 0
+
+    def record(self, took: np.ndarray) -> bool:
+        """Keep this control step's poses of the walks that took it; True when a block is full."""
+        n, t = self.n, self.t
+        self.pos[:n, t] = self.flat_pos[:, self.cols_pos].reshape(n, 2, 3)
+        self.mat[:n, t] = self.flat_mat[:, self.cols_mat].reshape(n, 2, 9)
+        self.took[took, t] = True
+        self.t += 1
+        return self.t == self.took.shape[1]
+
+    def block(self):
+        """The block's samples for `gait.fold` (the unused tail marked not taken); then empty."""
+        self.took[:, self.t :] = False
+        out = (self.pos.copy(), self.mat.copy(), self.took.copy())
+        self.took[:] = False
+        self.t = 0
+        return out
 
 
 def _open_loop(params, cpg_state, t0, length: int, ctl, cfg):
