@@ -146,6 +146,29 @@ def _walk_options(
     )
 
 
+def _objective_option(p: argparse.ArgumentParser, default: str | None = "report") -> None:
+    from mjxcpg.objective import OBJECTIVES
+
+    p.add_argument(
+        "--objective",
+        type=_objective_name,
+        default=default,
+        help=f"what the search maximises, one of {', '.join(OBJECTIVES)} (default report: the "
+        "report's reward; walk: the report's reward where the walk walks, at most 0 where it "
+        "does not)",
+    )
+
+
+def _objective_name(text: str) -> str:
+    from mjxcpg.objective import OBJECTIVES
+
+    if text not in OBJECTIVES:
+        raise argparse.ArgumentTypeError(
+            f"unknown objective {text!r}; choose one of {', '.join(OBJECTIVES)}"
+        )
+    return text
+
+
 def _evaluator(args, space=None):
     from mjxcpg.objective import make_evaluator
 
@@ -263,7 +286,9 @@ def cmd_sweep(args) -> int:
 
     new_dir(args.out, "sweep directory")
     check_model(args.model)
-    summary = run_sweep(_evaluator(args), args.n, args.seed, args.out, args.render_best)
+    summary = run_sweep(
+        _evaluator(args), args.n, args.seed, args.out, args.render_best, args.objective
+    )
     print("\n".join(report(summary)))
     return EXIT_OK
 
@@ -320,7 +345,7 @@ def cmd_search(args) -> int:
     try:
         history = run_search(
             algo,
-            make_objective(ev),
+            make_objective(ev, args.objective),
             args.budget,
             args.seed,
             args.out,
@@ -376,6 +401,7 @@ def cmd_compare(args) -> int:
             "horizon": args.horizon,
             "model": str(args.model) if args.model is not None else None,
             "cpg_start": args.cpg_start,
+            "objective": args.objective,
         }.items()
         if v is not None
     }
@@ -515,6 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, default=Path("runs/sweep"))
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
     _walk_options(s)
+    _objective_option(s)
     s.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("compare", help="the report's comparison: algorithms x seeds, counts")
@@ -526,6 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--budget", type=_positive, help=f"evaluations per run (default {budget})")
     c.add_argument("--seeds", type=_positive, help=f"independent repetitions (default {seeds})")
     _walk_options(c, defaults=False)  # unset: the --config file's value, else the default
+    _objective_option(c, default=None)
     c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
     c.add_argument("--out", type=Path, default=Path("runs/compare"))
     c.add_argument("--resume", action="store_true", help="continue an interrupted comparison")
@@ -555,6 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     q.add_argument("--option", action="append", help="algorithm option KEY=VALUE (repeatable)")
     _walk_options(q)
+    _objective_option(q)
     q.set_defaults(func=cmd_search)
 
     r = sub.add_parser("robustness", help="re-walk a run's qualified sets on perturbed robots")

@@ -66,6 +66,7 @@ class CompareConfig:
     horizon: int | None = None  # control steps; None: the walk's default (rollout.WalkConfig)
     model: str | None = None  # an MJCF file; None: the packaged NAO model
     cpg_start: str | None = None  # how the CPG starts (cpg.CPG_STARTS); None: the walk's default
+    objective: str = "report"  # what the searches maximise (objective.OBJECTIVES)
     checkpoints: tuple[int, ...] = (300, 600, 900, 1200)
     lines: tuple[float, ...] = STANDARD_LINES
     options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
@@ -95,6 +96,9 @@ class CompareConfig:
             positive_int(name, getattr(self, name))
         if self.seeds - 1 > 2**32 - 1:
             raise UsageError(f"seeds must be at most {2**32}, got {self.seeds}")
+        from mjxcpg.objective import check_objective
+
+        check_objective(self.objective)
         if self.backend not in backend_names():
             raise UsageError(f"unknown backend {self.backend!r}; choose one of {backend_names()}")
         if self.model is not None:
@@ -362,7 +366,7 @@ def run_compare(
     runs = shard_runs(cfg, shard)
     if evaluator is None:
         evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model, cpg_start=cfg.cpg_start)
-    objective = make_objective(evaluator)
+    objective = make_objective(evaluator, cfg.objective)
     out.mkdir(parents=True, exist_ok=True)
     lock = DirLock(out)
     lock.acquire()

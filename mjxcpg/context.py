@@ -18,6 +18,7 @@ KEYS = (
     "space",
     "model",
     "gait",
+    "objective",
     "version",
 )
 

@@ -81,12 +81,45 @@ def make_evaluator(
     )
 
 
-def make_objective(evaluator) -> Callable[[np.ndarray], dict[str, Any]]:
-    """The search objective: unit-cube points -> walk results, parameters in physical units."""
+# What a search maximises (`--objective`):
+# - report: the report's reward, k_x dx + k_y |dy| + k_p fell (the default);
+# - walk: only what a walking gait earns. The report's reward where the walk walks
+#   (`gait.is_walking`: steps, alternates, does not hop, shuffle or slide); where it does not, the
+#   report's reward capped at WALK_CAP. A slide or a shuffle then earns nothing for its forward
+#   travel, while falling still costs what it costs (the report's fall penalty), so a search
+#   still learns to stay up, and every count at a positive line is a count of walks.
+OBJECTIVES = ("report", "walk")
+WALK_CAP = 0.0
 
-    def objective(u):
+
+def check_objective(name: str) -> str:
+    """The objective's name, or UsageError naming the bad one."""
+    if name not in OBJECTIVES:
+        raise UsageError(f"unknown objective {name!r}; choose one of {OBJECTIVES}")
+    return name
+
+
+def walk_reward(reward, walking):
+    """The walk objective from the report's reward and the walking verdicts (see OBJECTIVES)."""
+    reward = np.asarray(reward, np.float64)
+    return np.where(np.asarray(walking, bool), reward, np.minimum(reward, WALK_CAP))
+
+
+def make_objective(evaluator, objective: str = "report") -> Callable[[np.ndarray], dict[str, Any]]:
+    """The search objective: unit-cube points -> walk results, parameters in physical units.
+
+    Under `walk` the result's `reward` is the walk objective and `report_reward` the report's.
+    """
+    check_objective(objective)
+
+    def fn(u):
         x = evaluator.space.from_unit(u)
-        return {**evaluator(x).as_dict(), "params": x}
+        out = {**evaluator(x).as_dict(), "params": x}
+        if objective == "walk":
+            out["report_reward"] = out["reward"]
+            out["reward"] = walk_reward(out["reward"], out["walking"])
+        return out
 
-    objective.evaluator = evaluator  # the run records the walk settings it came from
-    return objective
+    fn.evaluator = evaluator  # the run records the walk settings it came from
+    fn.objective = objective  # and what it maximised
+    return fn

@@ -178,6 +178,8 @@ def run_search(
     out_dir = check_out_dir(out_dir, resume)
     if context is None and hasattr(objective, "evaluator"):
         context = ctx.walk_context(objective.evaluator)
+    if context is not None and hasattr(objective, "objective"):
+        context = {**context, "objective": objective.objective}
     meta = _meta(algorithm, seed, budget, context)
     out_dir.mkdir(parents=True, exist_ok=True)
     with DirLock(out_dir):

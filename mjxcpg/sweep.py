@@ -41,15 +41,27 @@ def summarise(rewards: np.ndarray, fell: np.ndarray, walking: np.ndarray | None 
     }
 
 
-def run_sweep(evaluator, n: int, seed: int, out: str | Path, render_best: bool = False) -> dict:
+def run_sweep(
+    evaluator,
+    n: int,
+    seed: int,
+    out: str | Path,
+    render_best: bool = False,
+    objective: str = "report",
+) -> dict:
     """Walk n uniform random sets, write sweep.npz / sweep.json into `out`; the summary.
+
+    Under `objective` "walk" the rewards summarised are the walk objective
+    (`objective.walk_reward`); sweep.npz keeps the report's as `report_reward`.
 
     Checks (n, seed, out) come before any walk; the caller builds the evaluator (the model is
     checked there).
     """
     from mjxcpg.checks import new_dir, positive_int
     from mjxcpg.checks import seed as check_seed
+    from mjxcpg.objective import check_objective, walk_reward
 
+    check_objective(objective)
     positive_int("-n", n)
     check_seed(seed)
     out = new_dir(out, "sweep directory")
@@ -59,11 +71,17 @@ def run_sweep(evaluator, n: int, seed: int, out: str | Path, render_best: bool =
     t0 = time.perf_counter()
     res = ev(x)
     wall = time.perf_counter() - t0
-    np.savez(out / "sweep.npz", params=x, names=np.array(ev.space.names), **res.as_dict())
+    fields = res.as_dict()
+    if objective == "walk":
+        fields["report_reward"] = res.reward
+        res = res.replace(reward=walk_reward(res.reward, res.walking))
+        fields["reward"] = res.reward
+    np.savez(out / "sweep.npz", params=x, names=np.array(ev.space.names), **fields)
 
     summary = summarise(res.reward, res.fell, res.walking)
     summary.update(backend=ev.backend, seed=seed, wall_s=wall, diverged=int(res.diverged.sum()))
     summary["context"] = walk_context(ev)  # walk config, space, model file and hash, version
+    summary["context"]["objective"] = objective
     qualified = np.flatnonzero(res.reward >= STANDARD_LINES[1])
     walkers = []
     for i in qualified[np.argsort(-res.reward[qualified])]:

@@ -21,6 +21,7 @@ from mjxcpg.errors import UsageError
 # first, the larger foot's slip path in m); a run recorded before 0.3 has only the first six
 RESULT_COLUMNS = (
     "reward",
+    "report_reward",  # under --objective walk: the report's reward (reward is the objective)
     "fell",
     "steps",
     "dx",

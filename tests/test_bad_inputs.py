@@ -178,6 +178,26 @@ CASES = [
         "nope.xml",
     ),
     ([Q, *RUN, "--out", "{root}/q", "--horizon", "0"], "--horizon"),
+    ([Q, *RUN, "--out", "{root}/q", "--objective", "walks"], "'walks'"),
+    (
+        [Q, *RUN, "--out", "{root}/run", "--resume", *FAST, "--objective", "walk"],
+        "objective: saved 'report', given 'walk'",
+    ),
+    (["sweep", "-n", "5", "--out", "{root}/sw", "--objective", "distance"], "'distance'"),
+    ([C, "--config", "{root}/small.toml", "--out", "{root}/c", "--objective", "x"], "'x'"),
+    (
+        [
+            C,
+            "--config",
+            "{root}/small.toml",
+            "--out",
+            "{root}/cmp",
+            "--resume",
+            "--objective",
+            "walk",
+        ],
+        "objective: saved 'report', given 'walk'",
+    ),
     ([Q, *RUN], "--out"),
     # robustness
     (["robustness", "{root}/missing"], "missing"),

@@ -111,3 +111,26 @@ def test_resume_refuses_a_changed_walking_definition(monkeypatch):
     monkeypatch.setattr(gait, "MAX_SLIP_RATE", gait.MAX_SLIP_RATE / 2)
     diff = differences(saved, {"gait": gait.definition()})
     assert len(diff) == 1 and diff[0].startswith("gait.max_slip_rate")
+
+
+def test_the_walk_objective_pays_only_walks():
+    """Under --objective walk a sliding 0.3 earns at most 0, a fall keeps its penalty, a walk
+    keeps the report's reward."""
+    from mjxcpg.objective import WALK_CAP, walk_reward
+
+    r = walk_reward([0.3, -0.45, 0.2, -0.05], [False, False, True, False])
+    assert r.tolist() == [WALK_CAP, -0.45, 0.2, -0.05]
+
+
+def test_a_walk_objective_search_records_both_rewards(tmp_path):
+    from mjxcpg.algorithms import make
+    from mjxcpg.history import History
+    from mjxcpg.objective import make_evaluator, make_objective
+    from mjxcpg.search import run_search
+
+    ev = make_evaluator("native", 20)
+    h = run_search(make("random", 10, batch_size=5), make_objective(ev, "walk"), 5, 0, tmp_path)
+    h = History.load(tmp_path)
+    assert h.meta["objective"] == "walk"
+    rep, walking = h["report_reward"], h["walking"].astype(bool)
+    np.testing.assert_array_equal(h.reward, np.where(walking, rep, np.minimum(rep, 0.0)))
