@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg.metrics import DISTINCT_RADIUS  # NumPy only: JAX is not started here
+
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 RESULTS = DOCS / "results"
@@ -94,15 +96,9 @@ def table(head: list[str], rows: list[list], align: str | None = None) -> str:
 
 def machine() -> str:
     """CPU model and core count, for the tables' captions."""
-    name = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                name = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{name}, {os.cpu_count()} cores"
+    from mjxcpg.bench import cpu_name
+
+    return cpu_name()
 
 
 def walking_share(model_path, params: np.ndarray, rewards: np.ndarray, line: float, seed=0):
@@ -138,19 +134,12 @@ def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def distinct(params: np.ndarray, rewards: np.ndarray, line: float, radius: float) -> int:
-    """How many of the sets >= line are distinct gaits: greedy thinning, best first, keeping a
-    set only if it lies farther than `radius` from every kept one in the unit cube."""
+    """How many of the sets >= line are distinct gaits (`metrics.distinct` in the unit cube)."""
+    from mjxcpg import metrics
     from mjxcpg.space import SearchSpace
 
-    u = SearchSpace.default().to_unit(params[rewards >= line])
-    kept: list[np.ndarray] = []
-    for i in np.argsort(-rewards[rewards >= line], kind="stable"):
-        if all(np.linalg.norm(u[i] - k) > radius for k in kept):
-            kept.append(u[i])
-    return len(kept)
-
-
-DISTINCT_RADIUS = 0.1  # in the unit cube: 10 % of one parameter's range, or ~3 % of each of 10
+    u = SearchSpace.default().to_unit(params)
+    return metrics.distinct(u, rewards, rewards >= line, radius)
 
 
 # -------------------------------------------------------------------- stages

@@ -16,31 +16,23 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import UsageError
+from mjxcpg.gait import GAIT_FIELDS
 
-# the report's outcome, then the gait measured in the walk (gait.GAIT_FIELDS: `walking` and `slip`
-# first, the larger foot's slip path in m); a run recorded before 0.3 has only the first six
+# the report's outcome (under --objective walk, `reward` is the objective and `report_reward` the
+# report's), then the gait measured in the walk: `walking` and `slip` (the larger foot's slip
+# path, m) first, then the rest of gait.GAIT_FIELDS. A run recorded before 0.3 has only the first
+# outcome columns.
+_FIRST_GAIT = ("walking", "slip")
 RESULT_COLUMNS = (
     "reward",
-    "report_reward",  # under --objective walk: the report's reward (reward is the objective)
+    "report_reward",
     "fell",
     "steps",
     "dx",
     "dy",
     "diverged",
-    "walking",
-    "slip",
-    "lifts_l",
-    "lifts_r",
-    "air_time_l",
-    "air_time_r",
-    "slip_l",
-    "slip_r",
-    "air_dx_l",
-    "air_dx_r",
-    "stance_dx_l",
-    "stance_dx_r",
-    "both_air",
-    "alternation",
+    *_FIRST_GAIT,
+    *(f for f in GAIT_FIELDS if f not in _FIRST_GAIT),
 )
 FORMATS = (".csv", ".parquet")
 PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'

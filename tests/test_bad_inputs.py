@@ -218,6 +218,8 @@ CASES = [
     (["render-model", "{root}/m.png", "--model", "{root}/broken.xml"], "broken.xml"),
     # bench
     (["bench", "--sizes", "0"], "--sizes"),
+    (["bench", "--model", "{root}/nope.xml"], "nope.xml"),
+    (["bench", "--model", "{root}/notnao.xml"], "joints"),
     (["bench", "--sizes", "1,,2"], "1,,2"),
     (["bench", "--sizes", "abc"], "'abc'"),
     (["bench", "--repeats", "0"], "--repeats"),
