@@ -158,6 +158,14 @@ class ContactStats:
     creep_time: float  # s of that below the cone
     creep_slip: float  # m, net drift of those points along the floor (summed over points)
     cone_time: float  # s of loaded contact at or near the cone
+    cone_slip: float = 0.0  # m, drift of those points along the floor: Coulomb sliding
+
+    @property
+    def cone_share(self) -> float:
+        """Of the loaded points' drift, the share made at the friction cone (sliding, not
+        creep); 0 when the loaded points did not move."""
+        total = self.cone_slip + self.creep_slip
+        return self.cone_slip / total if total > 0 else 0.0
 
     @property
     def creep_rate(self) -> float:
@@ -216,7 +224,7 @@ def contact_stats(m: mujoco.MjModel, targets: np.ndarray, cfg=None) -> ContactSt
     control_dt = cfg.control_dt
     d = stand_mjdata(m)
     per_point = LOADED_FZ / 4  # a sole stands on about four points
-    peak = loaded = creep_t = creep_s = cone_t = 0.0
+    peak = loaded = creep_t = creep_s = cone_t = cone_s = 0.0
     points = _loaded_points(m, d, per_point)
     for target in targets:
         start = [(b, local, below, _world(d, b, local)) for b, local, below in points]
@@ -231,6 +239,8 @@ def contact_stats(m: mujoco.MjModel, targets: np.ndarray, cfg=None) -> ContactSt
             loaded += control_dt
             if not below:
                 cone_t += control_dt
+                if b in touching:
+                    cone_s += float(np.linalg.norm((_world(d, b, local) - p0)[:2]))
             elif b in touching:
                 creep_t += control_dt
                 creep_s += float(np.linalg.norm((_world(d, b, local) - p0)[:2]))
@@ -241,4 +251,5 @@ def contact_stats(m: mujoco.MjModel, targets: np.ndarray, cfg=None) -> ContactSt
         creep_time=creep_t,
         creep_slip=creep_s,
         cone_time=cone_t,
+        cone_slip=cone_s,
     )

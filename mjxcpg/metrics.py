@@ -112,15 +112,22 @@ DISTINCT_RADIUS = 0.1
 REPEAT_TOL = 1e-3
 
 
+def distinct_indices(u, rewards, keep, radius: float = DISTINCT_RADIUS) -> np.ndarray:
+    """Indices (into `u`) of the distinct gaits among the sets where `keep` holds, best first:
+    each lies farther than `radius` (unit cube) from every better one kept."""
+    idx = np.flatnonzero(np.asarray(keep, bool))
+    u = np.asarray(u, np.float64)[idx]
+    r = np.asarray(rewards, np.float64)[idx]
+    kept: list[int] = []
+    for i in np.argsort(-r, kind="stable"):
+        if all(np.linalg.norm(u[i] - u[k]) > radius for k in kept):
+            kept.append(int(i))
+    return idx[np.asarray(kept, int)]
+
+
 def distinct(u, rewards, keep, radius: float = DISTINCT_RADIUS) -> int:
     """How many of the sets where `keep` holds (unit-cube rows `u`) are distinct gaits."""
-    u = np.asarray(u, np.float64)[np.asarray(keep, bool)]
-    r = np.asarray(rewards, np.float64)[np.asarray(keep, bool)]
-    kept: list[np.ndarray] = []
-    for i in np.argsort(-r, kind="stable"):
-        if all(np.linalg.norm(u[i] - k) > radius for k in kept):
-            kept.append(u[i])
-    return len(kept)
+    return len(distinct_indices(u, rewards, keep, radius))
 
 
 def repeats(u, tol: float = REPEAT_TOL) -> int:

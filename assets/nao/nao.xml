@@ -115,6 +115,13 @@
         solref 4 ms (twice the timestep, the stiffest MuJoCo keeps stable) and solimp 0.95-0.99:
         a hard contact that sinks under 1 mm standing and under 2 mm while walking. The floor
         carries the same values, so the pair's mix is these.
+        condim 3 (no torsional friction) and no no-slip post-solver, kept by measurement
+        (`python experiments/make_docs.py contact`): with condim 4 (torsional 0.005 or 0.02 m)
+        18 of BO's 28 distinct walkers still walk, against 15 with the solver merely converged,
+        so torsional friction is a variant of the floor panel, not the default; the no-slip
+        solver tips the in-place sway over only while Newton's line search stops at 8 steps
+        (converged, the sway stands), and converged it leaves the stance slide as it was
+        (14.9 vs 15.0 mm/s): 72-84 % of that slide is at the friction cone, Coulomb sliding.
       -->
       <geom contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001" group="3"
             solref="0.004 1" solimp="0.95 0.99 0.001"
