@@ -295,3 +295,30 @@ def test_bo_keeps_float64_local_and_rejects_nan():
     assert jnp.zeros(1).dtype == jnp.float32  # the MJX side of the process stays float32
     with pytest.raises(ValueError, match="non-finite"):
         bo.tell(jax.random.key(4), state, U, np.full(len(U), np.nan))
+
+
+def test_min_separation_keeps_a_batch_off_told_and_pending_points():
+    """With kappa 0 a GP-BUCB batch piles onto the mean's maximum (pending points lower only
+    the variance): re-walks of one gait. With `min_separation` every point keeps that distance
+    from the told points and from the batch's earlier points, and the batch is as good as the
+    acquisition allows beyond it (its first point still near the clustered one)."""
+    with jax.enable_x64(True):
+        post, X, y = _posterior()
+        best = X[np.argmax(y)]
+        S = jnp.asarray(np.concatenate([np.random.default_rng(3).random((256, D)),
+                                        np.clip(best + 0.002 * np.eye(D), 0, 1)]))  # fmt: skip
+        kw = dict(acquisition="ucb", batch_size=8, n_starts=4, n_steps=10, pool_size=64)
+
+        def spread(U):
+            U = np.asarray(U)
+            within = np.sqrt(((U[:, None] - U[None]) ** 2).sum(-1))[np.triu_indices(len(U), 1)]
+            told = np.sqrt(((U[:, None] - X[None]) ** 2).sum(-1))
+            return within.min(), told.min()
+
+        U0, _ = maximise.propose(post, S, 0.0, 0.0, 0.05, **kw)
+        assert spread(U0)[0] < 0.01  # clustered
+        U1, info = maximise.propose(post, S, 0.0, 0.0, 0.05, min_separation=0.05, **kw)
+        within, told = spread(U1)
+        assert within > 0.05 and told > 0.05
+        assert np.all(np.isfinite(np.asarray(info["score"])))
+        assert np.linalg.norm(np.asarray(U1)[0] - np.asarray(U0)[0]) < 0.2

@@ -87,6 +87,9 @@ class BOOptions(Options):
     refit_growth: float = 0.25
     fit_subset: int = 512  # a refit on more told points fits the hypers to this many (0: all)
     bucket: int = 256
+    # No batch point within this distance (unit cube) of a told or pending point while a farther
+    # one is on offer: a re-walk of a known gait on a deterministic reward (`maximise.propose`).
+    min_separation: float = 0.01
 
     def validate(self) -> None:
         check("acquisition", self.acquisition, self.acquisition in ACQUISITIONS,
@@ -105,6 +108,8 @@ class BOOptions(Options):
         check("ascent_lr", self.ascent_lr, self.ascent_lr > 0.0, "> 0")
         check("local_std", self.local_std, self.local_std >= 0.0, ">= 0")
         check("refit_growth", self.refit_growth, self.refit_growth >= 0.0, ">= 0")
+        check("min_separation", self.min_separation, 0.0 <= self.min_separation < 1.0,
+              "a distance in the unit cube, >= 0 and < 1 (0: off)")  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -256,6 +261,7 @@ class BO(Algorithm):
                 n_steps=c.n_steps,
                 pool_size=self.pool_size,
                 ascent_dtype=c.ascent_dtype,
+                min_separation=c.min_separation,
             )
             U = np.clip(np.asarray(U), 0.0, 1.0)
             last = {

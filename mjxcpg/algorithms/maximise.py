@@ -96,6 +96,7 @@ def propose(
     n_steps: int,
     pool_size: int,
     ascent_dtype: str | None = None,
+    min_separation=0.0,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """A GP-BUCB batch of `batch_size` points in the cube, and each point's score, mean and std.
 
@@ -109,6 +110,11 @@ def propose(
     its best visited points are rescored in the posterior's precision, the winner is chosen
     among them and the starts by that score, and everything returned and all bookkeeping are
     in the posterior's precision.
+
+    `min_separation` (unit cube, Euclidean): no point of the batch lies this close to a told
+    point or to an earlier point of the batch while any start or visited point is farther.
+    On a deterministic reward a point that close is a re-walk of a gait already known (or
+    about to be), so the acquisition's best farther point is taken instead; 0 turns it off.
     """
     h = post.hypers
     q = batch_size
@@ -126,6 +132,14 @@ def propose(
     s_c = score(mu_c, jnp.sqrt(jnp.maximum(var_c, 0.0)), kappa, tau, acquisition)
     _, top = jax.lax.top_k(s_c, pool_size)
     pool, B_pool, mu_pool, var_pool0 = candidates[top], Bc[top], mu_c[top], var_c[top]
+    sep2 = jnp.asarray(min_separation, dt) ** 2
+
+    def far_from(x, Y, valid):
+        """Whether each row of x lies farther than min_separation from every valid row of Y."""
+        d2 = jnp.sum((x[:, None, :] - Y[None, :, :]) ** 2, -1)
+        return jnp.all((d2 > sep2) | (valid[None, :] < 0.5), -1)
+
+    far_pool0 = far_from(pool, post.X, post.mask)  # from the told points
 
     def acq(post, x, pend):
         """Scores at x (s, d) given the pending set; aux: mean, std and k(x, X) K^-1."""
@@ -170,12 +184,14 @@ def propose(
         return xb.astype(dt)
 
     def choose(carry, j):
-        P, U, Linv, W_pool, var_pool, chosen = carry
+        P, U, Linv, W_pool, var_pool, chosen, far_pool = carry
         pend = (P, U, Linv, chosen)
 
-        # Starts: the pool's best under the pending set.
+        # Starts: the pool's best under the pending set, those far from told and pending points
+        # first (`min_separation`).
         s_pool = score(mu_pool, jnp.sqrt(jnp.maximum(var_pool, 0.0)), kappa, tau, acquisition)
-        s0, idx = jax.lax.top_k(s_pool, n_starts)
+        _, idx = jax.lax.top_k(jnp.where(far_pool, s_pool, -jnp.inf), n_starts)
+        s0 = s_pool[idx]
         x0 = pool[idx]
         if lo == dt:
             xb = ascend(post, pend, x0)
@@ -190,7 +206,8 @@ def propose(
         sd0 = jnp.sqrt(jnp.maximum(var_pool[idx], 1e-12 * h.variance))
         xs = jnp.concatenate([xb, x0])
         ss = jnp.concatenate([sb, s0])
-        b = jnp.argmax(ss)
+        far = far_from(xs, post.X, post.mask) & far_from(xs, P, chosen)
+        b = jnp.where(far.any(), jnp.argmax(jnp.where(far, ss, -jnp.inf)), jnp.argmax(ss))
         p, kA = xs[b], jnp.concatenate([kAb, B_pool[idx]])[b]
         mu_p, sd_p = jnp.concatenate([mub, mu_pool[idx]])[b], jnp.concatenate([sdb, sd0])[b]
 
@@ -212,6 +229,7 @@ def propose(
             W_pool.at[:, j].set(w_pool),
             var_pool - w_pool * w_pool,
             chosen.at[j].set(1.0),
+            far_pool & far_from(pool, p[None], jnp.ones((1,), dt)),
         )
         return carry, (p, ss[b], mu_p, sd_p, s0[0])
 
@@ -222,6 +240,7 @@ def propose(
         jnp.zeros((pool_size, q), dt),
         var_pool0,
         jnp.zeros((q,), dt),
+        far_pool0,
     )
     _, (X_new, s_new, mu_new, sd_new, s_start) = jax.lax.scan(choose, carry, jnp.arange(q))
     return X_new, {"score": s_new, "mu": mu_new, "sd": sd_new, "start_score": s_start}
