@@ -242,6 +242,14 @@ def cmd_evaluate(args) -> int:
         kinds = Figure().canvas.get_supported_filetypes()
         if args.plot.suffix.lower().lstrip(".") not in kinds:
             raise UsageError(f"--plot {args.plot}: the suffix must be one of .{', .'.join(kinds)}")
+    if args.view:
+        from mjxcpg.view import ViewError, check_display, seconds_from_env
+
+        view_seconds = seconds_from_env()
+        try:
+            check_display()
+        except ViewError as err:
+            raise UsageError(f"--view needs a display: {err}") from None
     check_model(args.model)
     ev = _evaluator(args, space)
     trace = ev.trace(x)
@@ -276,6 +284,13 @@ def cmd_evaluate(args) -> int:
         from mjxcpg.render import render_walk
 
         _say(f"wrote {render_walk(ev.model, trace.qpos, args.render, trace.control_dt)}")
+    if args.view:  # last: it runs until its window is closed (Ctrl-C: exit code 130)
+        from mjxcpg.view import replay
+
+        def opened() -> None:
+            _say("replaying the walk in the viewer at real time; close its window to end")
+
+        replay(ev.model, trace.qpos, trace.control_dt, seconds=view_seconds, on_open=opened)
     return EXIT_OK
 
 
@@ -411,7 +426,8 @@ def cmd_compare(args) -> int:
         shown = run_compare(cfg, args.out, resume=args.resume, shard=shard)
     except KeyboardInterrupt:
         _say(
-            f"\ninterrupted: every finished batch is in {args.out}; "
+            ("\n" if sys.stderr.isatty() else "")  # a terminal's status line ends first
+            + f"interrupted: every finished batch is in {args.out}; "
             "rerun the same command with --resume to carry on"
         )
         return EXIT_INTERRUPTED
@@ -496,12 +512,46 @@ def cmd_bench(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from mjxcpg import table
+    from mjxcpg import studies, table
 
     out = table.check_out(args.out)
+    if studies.is_storage(out):  # Optuna storage: one study per run, for optuna-dashboard
+        done = studies.write(table.load_runs(args.source), out, progress=_say)
+        _say(
+            f"wrote {out} ({done.trials} evaluations, {len(done.studies)} "
+            f"{'study' if len(done.studies) == 1 else 'studies'}); "
+            f"view it with: optuna-dashboard {studies.storage_url(out)}"
+        )
+        return EXIT_OK
     cols = table.collect(args.source)
     n = len(next(iter(cols.values())))
     _say(f"wrote {table.write(cols, out)} ({n} evaluations)")
+    return EXIT_OK
+
+
+def cmd_report(args) -> int:
+    from mjxcpg.report import make_report
+
+    made = make_report(
+        args.dir,
+        args.out,
+        gaits=args.gaits,
+        animations=not args.no_animations,
+        skip_damaged=args.skip_damaged,
+        model=args.model,
+        progress=_say,
+    )
+    for d in made.damaged:
+        _say(f"left out damaged run {d}")
+    for m in made.missing:
+        _say(f"not finished: {m}")
+    if made.notice:
+        _say(f"no animations: {made.notice}")
+    size = made.path.stat().st_size / 1e6
+    _say(
+        f"wrote {made.path} ({size:.1f} MB; {made.gaits} gaits, {made.animated} animated; "
+        f"{made.seconds:.0f} s)"
+    )
     return EXIT_OK
 
 
@@ -533,6 +583,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")
     e.add_argument("--plot", type=Path, help="PNG of joint targets, measured angles, feet path")
     e.add_argument("--export", type=Path, help="NAOqi angleInterpolation JSON of the walk")
+    e.add_argument(
+        "--view",
+        action="store_true",
+        help="then replay the walk in MuJoCo's interactive viewer at real time, looping until "
+        "its window is closed (needs a display); goes with --json, --render, --plot and "
+        "--export, which are done first",
+    )
     e.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser("sweep", help="uniform random parameter sets: reward distribution")
@@ -626,8 +683,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("table", help="every evaluation of a run or comparison as CSV/Parquet")
     t.add_argument("source", type=Path, help="a run (search --out) or comparison directory")
-    t.add_argument("--out", type=Path, required=True, help="FILE.csv or FILE.parquet")
+    t.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="FILE.csv or FILE.parquet; FILE.db/.sqlite (SQLite) or FILE.log (journal): Optuna "
+        "storage for optuna-dashboard, one study per run",
+    )
     t.set_defaults(func=cmd_table)
+
+    h = sub.add_parser(
+        "report", help="one self-contained HTML page of a comparison or run, to share"
+    )
+    h.add_argument("dir", type=Path, nargs="+", help="a comparison (or its shards), or one run")
+    h.add_argument("--out", type=Path, required=True, help="the page: FILE.html or FILE.htm")
+    h.add_argument("--gaits", type=_positive, default=3, help="best gaits per algorithm (3)")
+    h.add_argument("--no-animations", action="store_true", help="no re-walks, no animations")
+    h.add_argument("--skip-damaged", action="store_true", help="leave damaged runs out, named")
+    h.add_argument(
+        "--model",
+        type=Path,
+        default=None,
+        help="the model file the runs were walked on, to "
+        "re-walk their gaits (default: the comparison's, else NAO's)",
+    )
+    h.set_defaults(func=cmd_report)
     return p
 
 

@@ -301,28 +301,86 @@ class Shown:
     extras: dict = field(default_factory=dict)  # per algorithm, per seed: compare.run_extras
 
 
+# Per-run measures beside the counts (`run_extras`), each tested like a count line (more is
+# better): distinct walking gaits, and those of them that transfer (`transfer.py`).
+TESTED_EXTRAS = {
+    "distinct_walking": "distinct walking gaits",
+    "transfers": "transferring gaits (walk on >= 80 % of the floor panel)",
+}
+
+
+def _extra_values(extras: dict, key: str) -> dict[str, list[float]]:
+    """Per algorithm, the per-seed values of an extra measure, where every seed has one."""
+    out = {}
+    for algo, runs in extras.items():
+        vals = [r.get(key) for r in runs]
+        if vals and all(v is not None for v in vals):
+            out[algo] = [float(v) for v in vals]
+    return out
+
+
+def extra_tests(extras: dict, cfg: CompareConfig) -> list[dict]:
+    """Rank tests of the per-run measures in TESTED_EXTRAS, as `rank_tests` does for lines."""
+    from mjxcpg.stats import pairwise
+
+    rows = []
+    for key in TESTED_EXTRAS:
+        vals = {a: v for a, v in _extra_values(extras, key).items() if len(v) >= 2}
+        vals = {a: vals[a] for a in cfg.algos if a in vals}
+        for r in pairwise(vals):
+            rows.append({"line": key, "evaluations": cfg.budget, **r})
+    return rows
+
+
+def extras_rows(extras: dict, cfg: CompareConfig) -> list[dict]:
+    """One row per run (algorithm, seed order) of its extra measures, for extras.csv."""
+    keys = ("distinct_walking", "repeats", "transfers", "transfer_checked", "transfer_walks",
+            "transfer_seconds")  # fmt: skip
+    rows = []
+    for algo in cfg.algos:
+        for k, r in enumerate(extras.get(algo, [])):
+            rows.append({"algorithm": algo, "run": k, "evaluations": r["evaluations"]}
+                        | {key: r.get(key) for key in keys})  # fmt: skip
+    return rows
+
+
 def format_extras(extras: dict, cfg: CompareConfig) -> str:
-    """Distinct walking gaits and repeated evaluations per algorithm: median [IQR] over seeds."""
+    """Distinct walking gaits, those that transfer, and repeated evaluations per algorithm:
+    median [IQR] over seeds, and what the transfer checks cost."""
+    from mjxcpg import transfer
     from mjxcpg.metrics import DISTINCT_RADIUS, REPEAT_TOL
 
     if not extras:
         return ""
-    head = f"{'algorithm':12s} {'distinct walking gaits':>26s} {'repeats':>22s}"
+    cols = (("distinct_walking", "distinct walking gaits"), ("transfers", "transfer"),
+            ("repeats", "repeats"))  # fmt: skip
+    head = f"{'algorithm':12s} " + " ".join(f"{label:>24s}" for _, label in cols)
     text = [head, "-" * len(head)]
+    walks = seconds = 0.0
     for algo in cfg.algos:
         runs = extras.get(algo)
         if not runs:
             continue
         cells = []
-        for key in ("distinct_walking", "repeats"):
-            v = np.array([r[key] for r in runs], float)
+        for key, _ in cols:
+            v = np.array([r[key] for r in runs if r.get(key) is not None], float)
+            if len(v) == 0:
+                cells.append("not checked")
+                continue
             q25, q50, q75 = np.percentile(v, [25, 50, 75])
-            cells.append(f"{q50:.0f} [{q25:.0f}, {q75:.0f}]")
-        text.append(f"{algo:12s} {cells[0]:>26s} {cells[1]:>22s}")
+            cell = f"{q50:.0f} [{q25:.0f}, {q75:.0f}]" if len(v) > 1 else f"{q50:.0f}"
+            cells.append(cell + ("" if len(v) == len(runs) else f" ({len(v)} runs)"))
+        walks += sum(r.get("transfer_walks") or 0 for r in runs)
+        seconds += sum(r.get("transfer_seconds") or 0.0 for r in runs)
+        text.append(f"{algo:12s} " + " ".join(f"{c:>24s}" for c in cells))
     text.append(
         f"distinct: walking sets >= 0.07 thinned to {DISTINCT_RADIUS:g} apart in the unit cube; "
+        f"transfer: of those (best {transfer.MAX_SETS} at most), the ones still walking on "
+        f">= {transfer.TRANSFER_SHARE:.0%} of the {len(transfer.PANEL)}-variant floor panel; "
         f"repeats: evaluations within {REPEAT_TOL:g} of an earlier one"
     )
+    if walks:
+        text.append(f"transfer checks: {walks:.0f} native walks, {seconds:.0f} s")
     return "\n".join(text)
 
 
@@ -375,6 +433,7 @@ def run_compare(
         if not shard.whole:
             lock.release()
         meter = _Progress([a for a, _ in runs], cfg.budget)
+        checker = None  # the native evaluator of the transfer checks, made when first needed
         for algo, seed in runs:
             path = run_dir(out, algo, seed)
             meter.start_run(seed)
@@ -387,8 +446,10 @@ def run_compare(
                 resume=resume and path.exists(),
                 progress=meter if progress else None,
             )
-            if progress:
-                print(file=sys.stderr)
+            checker = checker or native_evaluator(evaluator)
+            _check_transfers(path, algo, seed, cfg.budget, checker, progress)
+            if progress and sys.stderr.isatty():
+                print(file=sys.stderr)  # ends the run's status line
         timing = {"wall_s": meter.elapsed(), "shard": str(shard), "runs": len(runs)}
         (out / timing_file(shard)).write_text(json.dumps(timing, indent=2))
     finally:
@@ -398,6 +459,9 @@ def run_compare(
 
 class _Progress:
     """One status line: algorithm, evaluations done, best, counts and time left.
+
+    On a terminal the line is rewritten in place; where stderr is not one (a log file, a batch
+    job) each update is a line of its own.
 
     Time left is estimated per algorithm (BO's model fits make it slower per evaluation than
     random search or the GA), from live batches only (replayed ones cost no simulation).
@@ -438,14 +502,15 @@ class _Progress:
         done = self.index * self.budget + p["done"]
         total = len(self.runs) * self.budget
         counts = "  ".join(f"{short_label(x)} {n:4d}" for x, n in p["counts"].items())
-        print(
-            f"\r[{algo:8s} seed {self.seed}] {p['done']:5d}/{p['budget']}  "
+        line = (
+            f"[{algo:8s} seed {self.seed}] {p['done']:5d}/{p['budget']}  "
             f"best {p['best_reward']:+.3f}  {counts}  "
-            f"| all {done}/{total}, ~{left / 60:.1f} min left   ",
-            end="",
-            file=sys.stderr,
-            flush=True,
+            f"| all {done}/{total}, ~{left / 60:.1f} min left"
         )
+        if sys.stderr.isatty():  # a terminal: one line, rewritten in place
+            print(f"\r{line}   ", end="", file=sys.stderr, flush=True)
+        else:  # a log (a batch job's stderr): one whole line per update
+            print(line, file=sys.stderr, flush=True)
 
 
 def _load_run(path: Path, algo: str, seed: int):
@@ -503,23 +568,67 @@ def load_rewards(
                 )
         rewards.setdefault(algo, []).append(run_outcomes(h0))
         if extras is not None:  # per run, in seed order as the rewards
-            extras.setdefault(algo, []).append(run_extras(h0, cfg.budget))
+            extras.setdefault(algo, []).append(run_extras(h0, cfg.budget, p0))
     return rewards, damaged
 
 
-def run_extras(history, budget: int) -> dict:
+def run_extras(history, budget: int, path: Path | None = None) -> dict:
     """What a count cannot show, in a run's first `budget` evaluations: distinct walking gaits
-    (`metrics.distinct` of the walking sets >= 0.07) and repeats (`metrics.repeats`)."""
+    (`metrics.distinct` of the walking sets >= 0.07), repeats (`metrics.repeats`) and, where
+    the run directory `path` holds its transfer check for these evaluations (`transfer.py`),
+    how many of the gaits checked transfer (else None)."""
+    from mjxcpg import transfer
     from mjxcpg.metrics import WALKING_REWARD, distinct, repeats
 
     u = history["U"][:budget]
     rec = run_outcomes(history)[:budget]
     walking = (rec["reward"] >= WALKING_REWARD) & rec["walking"]
-    return {
+    out = {
         "distinct_walking": distinct(u, rec["reward"], walking),
         "repeats": repeats(u),
         "evaluations": len(u),
+        "transfers": None,
     }
+    checked = transfer.load(path) if path is not None else None
+    if checked is not None and checked["key"]["evaluations"] == len(u):
+        out |= {
+            "transfers": checked["transferred"],
+            "transfer_checked": checked["checked"],
+            "transfer_walks": checked["walks_run"],
+            "transfer_seconds": checked["seconds"],
+        }
+    return out
+
+
+def native_evaluator(evaluator):
+    """`evaluator` itself when it walks on MuJoCo C, else a native one for the same model,
+    walk and space: the transfer panel needs per-walk model fields (`Evaluator.perturbed`)."""
+    from mjxcpg.evaluator import Evaluator
+
+    if evaluator.backend == "native":
+        return evaluator
+    return Evaluator(
+        space=evaluator.space, backend="native", cfg=evaluator.cfg, model=evaluator.model
+    )
+
+
+def _check_transfers(path: Path, algo: str, seed: int, budget: int, evaluator, say) -> None:
+    """The run's transfer check (`transfer.ensure`), its outcome and cost on stderr."""
+    from mjxcpg import transfer
+    from mjxcpg.history import History
+
+    h = History.load(path)
+    if h.n < budget:
+        return
+    t = transfer.ensure(path, h, evaluator, budget)
+    if say:
+        print(
+            f"[{algo} seed {seed}] transfers: {t['transferred']} of {t['checked']} distinct "
+            f"walking gaits walk on >= {transfer.TRANSFER_SHARE:.0%} of the floor panel "
+            f"({t['walks_run']} walks, {t['seconds']:.1f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def run_outcomes(history) -> np.ndarray:
@@ -618,13 +727,14 @@ def format_tests(tests: list[dict], cfg: CompareConfig) -> str:
         f"one-sided Mann-Whitney U at {cfg.budget} evaluations, p-value of "
         '"row finds more than column" (Holm-adjusted per line in rank_tests.csv)'
     ]
-    for line in all_lines(cfg):
+    for line in (*all_lines(cfg), *TESTED_EXTRAS):
         rows = [t for t in tests if t["line"] == line]
         names = [a for a in cfg.algos if any(t["a"] == a for t in rows)]
         if not names:
             continue
         p = {(t["a"], t["b"]): t["p"] for t in rows}
-        text.append(f"{line_label(line)}:")
+        label = TESTED_EXTRAS[line] if line in TESTED_EXTRAS else line_label(line)
+        text.append(f"{label}:")
         text.append(f"  {'':12s}" + "".join(f"{b:>13s}" for b in names))
         for a in names:
             cells = "".join(f"{'-':>13s}" if a == b else f"{p[(a, b)]:>13.2g}" for b in names)
@@ -698,9 +808,10 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
     if not rewards:
         raise RunError(f"{', '.join(map(str, dirs))} hold(s) no finished runs yet")
     rows = count_table(rewards, cfg)
-    tests = rank_tests(rewards, cfg)
+    tests = rank_tests(rewards, cfg) + extra_tests(extras, cfg)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [_write_csv(out / "counts.csv", rows)]
+    paths = [_write_csv(out / "counts.csv", rows), _write_csv(out / "extras.csv",
+             extras_rows(extras, cfg))]  # fmt: skip
     if tests:
         paths.append(_write_csv(out / "rank_tests.csv", tests))
     paths += plot(rewards, cfg, out)

@@ -50,13 +50,16 @@ def use_cpu_cores(n: int | None = None) -> int:
 def use_offscreen_gl() -> str | None:
     """Pick MuJoCo's OpenGL backend for a headless host, before `mujoco` is first imported.
 
-    With no display and no MUJOCO_GL set, choose OSMesa where its library is installed. Where it
-    is not, leave MUJOCO_GL alone: `import mujoco` with MUJOCO_GL=osmesa and no libOSMesa fails
-    outright, which would break everything, not just rendering. Returns the backend in effect.
+    With no display (neither DISPLAY nor WAYLAND_DISPLAY) and no MUJOCO_GL set, choose OSMesa
+    where its library is installed. Where it is not, leave MUJOCO_GL alone: `import mujoco` with
+    MUJOCO_GL=osmesa and no libOSMesa fails outright, which would break everything, not just
+    rendering. With a display MuJoCo keeps its default, GLFW, which the interactive viewer
+    (`evaluate --view`) draws with too. Returns the backend in effect.
     """
     import ctypes.util
 
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if "MUJOCO_GL" not in os.environ and not display:
         if ctypes.util.find_library("OSMesa"):
             os.environ["MUJOCO_GL"] = "osmesa"
     return os.environ.get("MUJOCO_GL")

@@ -1,8 +1,9 @@
 """The package's typed errors; `cli.main` is the one place that turns them into a message.
 
 Every error here is a `ValueError`: something given (an argument, a file, a directory) is not
-what the command can use, and the message names it. The model's `robot.ModelError` and
-rendering's `render.RenderError` live with their modules.
+what the command can use, and the message names it. The model's `robot.ModelError`,
+rendering's `render.RenderError` and the viewer's `view.ViewError` (a `RenderError`) live with
+their modules.
 """
 
 from __future__ import annotations

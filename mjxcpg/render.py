@@ -57,8 +57,13 @@ def frames(
     width: int = 320,
     height: int = 240,
     camera: str = C.TRACKING_CAMERA,
+    shadows: bool = True,
 ) -> list[np.ndarray]:
-    """One RGB frame (height, width, 3) per qpos row, from the torso-tracking camera."""
+    """One RGB frame (height, width, 3) per qpos row, from the torso-tracking camera.
+
+    `shadows=False` leaves out shadows and the floor's reflection: about 5x cheaper a frame in
+    software OpenGL (measured with OSMesa at 200x150: 0.03 s against 0.16 s).
+    """
     data = mujoco.MjData(model)
     r = _renderer(model, width, height)
     try:
@@ -67,6 +72,9 @@ def frames(
             data.qpos[:] = q
             mujoco.mj_forward(model, data)
             r.update_scene(data, camera=camera)
+            if not shadows:
+                r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+                r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             out.append(r.render().copy())
         return out
     finally:

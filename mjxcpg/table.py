@@ -5,6 +5,9 @@ units (named as the run's search space names them), reward, fell, steps, dx, dy,
 gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.gait`) and the
 wall time of the batch it was walked in. A comparison gives the rows of every run in it,
 algorithm by algorithm, seed by seed.
+
+The same command writes Optuna storage for optuna-dashboard when the file ends in .db, .sqlite
+or .log (`mjxcpg.studies`); this module finds the runs and checks the file for both.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg import studies
 from mjxcpg.errors import UsageError
 from mjxcpg.gait import GAIT_FIELDS
 
@@ -34,7 +38,8 @@ RESULT_COLUMNS = (
     *_FIRST_GAIT,
     *(f for f in GAIT_FIELDS if f not in _FIRST_GAIT),
 )
-FORMATS = (".csv", ".parquet")
+TABLE_FORMATS = (".csv", ".parquet")
+FORMATS = (*TABLE_FORMATS, *studies.FORMATS)
 PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
 
 
@@ -70,8 +75,9 @@ def run_columns(history) -> dict[str, np.ndarray]:
     return cols
 
 
-def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """The rows of a run directory or of every run of a comparison directory."""
+def load_runs(path: str | os.PathLike) -> list:
+    """The Histories of a run directory or of every run of a comparison directory, each with at
+    least one evaluation, in the comparison's order (algorithm by algorithm, seed by seed)."""
     from mjxcpg import compare
     from mjxcpg.history import META_FILE, History
 
@@ -91,7 +97,12 @@ def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
     runs = [h for h in runs if h.n]
     if not runs:
         raise UsageError(f"{path} holds no evaluations yet")
-    parts = [run_columns(h) for h in runs]
+    return runs
+
+
+def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The rows of a run directory or of every run of a comparison directory."""
+    parts = [run_columns(h) for h in load_runs(path)]
     names = list(parts[0])
     for p in parts[1:]:
         if list(p) != names:
@@ -100,13 +111,21 @@ def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 
 def check_out(out: str | os.PathLike) -> Path:
-    """An output file ending .csv or .parquet, Parquet only where pandas and pyarrow import."""
+    """An output file ending in one of FORMATS: Parquet only where pandas and pyarrow import,
+    Optuna storage only where optuna does."""
     from mjxcpg.checks import out_file
 
     out = out_file(out, "table")
-    if out.suffix.lower() not in FORMATS:
-        raise UsageError(f"table {out}: the file must end in {' or '.join(FORMATS)}")
-    if out.suffix.lower() == ".parquet":
+    suffix = out.suffix.lower()
+    if suffix not in FORMATS:
+        accepted = f"{', '.join(FORMATS[:-1])} or {FORMATS[-1]}"
+        raise UsageError(
+            f"table {out}: {f'unknown extension {suffix!r}' if suffix else 'no extension'}; "
+            f"the file must end in {accepted} (the last three: Optuna storage)"
+        )
+    if suffix in studies.FORMATS:
+        studies.need_optuna()
+    if suffix == ".parquet":
         try:
             import pandas  # noqa: F401
             import pyarrow  # noqa: F401
@@ -118,6 +137,8 @@ def check_out(out: str | os.PathLike) -> Path:
 def write(cols: dict[str, np.ndarray], out: str | os.PathLike) -> Path:
     """Write the columns as CSV or Parquet (by the file's suffix); returns the path."""
     out = check_out(out)
+    if out.suffix.lower() in studies.FORMATS:
+        raise UsageError(f"table {out}: Optuna storage holds runs, not columns (studies.write)")
     if out.suffix.lower() == ".parquet":
         import pandas as pd
 

@@ -47,13 +47,19 @@ class Interrupting:
 def test_compare_writes_every_output(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
     shown = run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
-    names = {"counts.csv", "rank_tests.csv", "counts.png", "counts.svg"}
+    names = {"counts.csv", "extras.csv", "rank_tests.csv", "counts.png", "counts.svg"}
     assert {p.name for p in shown.paths} == names
     for name in ("config.json", "timing.json", *names):
         assert (out / name).exists(), name
     for algo in CFG["algos"]:
         for seed in range(CFG["seeds"]):
             assert (out / algo / f"seed_{seed}" / "meta.json").exists()
+            # every finished run carries its transfer check (none walk in 20 steps: 0 checked)
+            t = json.loads((out / algo / f"seed_{seed}" / "transfers.json").read_text())
+            assert t["checked"] == 0 and t["walks_run"] == 0
+    extras = list(csv.DictReader(open(out / "extras.csv")))
+    assert len(extras) == len(CFG["algos"]) * CFG["seeds"]
+    assert {r["transfers"] for r in extras} == {"0"}
     rows = list(csv.DictReader(open(out / "counts.csv")))
     assert {r["algorithm"] for r in rows} == set(CFG["algos"])
     assert {int(r["evaluations"]) for r in rows} == {60}  # checkpoints past the budget drop
@@ -188,7 +194,7 @@ def test_the_table_gives_median_and_quartiles_and_the_rank_tests_cover_every_pai
     assert pairs == {
         (a, b, x)
         for a, b in [("random", "ga"), ("ga", "random")]
-        for x in (-0.1, 0.07, 0.1, "walking")
+        for x in (-0.1, 0.07, 0.1, "walking", "distinct_walking", "transfers")
     }
     assert all(0.0 <= t["p"] <= t["p_holm"] <= 1.0 for t in shown.tests)
     text = format_tests(shown.tests, shown.cfg)
