@@ -17,10 +17,17 @@ results to docs/results/<stage>.json and its table into the README between the m
   which tests/test_fidelity.py holds to the contact limits).
 - fidelity: servo step, push and contact measurements (mjxcpg.fidelity) on the model and on the
   0.1 model (assets/nao/nao_v1.xml): the servo and contact tables.
+- default: the default `mjxcpg compare` (random, GA, BO, seed 0), timed, with the walking line,
+  distinct walking gaits, transfers and repeats.
 - compare: `mjxcpg compare --config experiments/report.toml` (random, GA, BO, CMA-ES and the
   Optuna peers; 1200 each; 10 seeds) as shard processes side by side, then `mjxcpg show`: the
-  counts table (median and quartiles), the rank tests of the report's claims, the figure, and
-  how many qualified sets of each algorithm really walk.
+  counts table with the walking line (median and quartiles), distinct walking gaits, those that
+  transfer and repeats per run, the rank tests and the report's claims on its lines and on walks,
+  the figure.
+- walk: the same under `--objective walk` (experiments/walk.toml: random, BO, CMA-ES, Optuna's
+  CMA-ES; 10 seeds): what a search finds when only walks pay.
+- bo_repeats: BO without its minimum separation (experiments/bo_repeats.toml, 10 seeds) against
+  the compare stage's default BO: repeats and distinct walking gaits, rank-tested.
 - variants: the 1200-evaluation comparison of random, GA, BO and CMA-ES (seed 0) on model variants
   (servos as in 0.1, friction 0.7 / 1.3, the report's CPG start): does the ranking hold?
 - robustness: `mjxcpg robustness` on each algorithm's seed-0 run of the comparison.
@@ -134,15 +141,6 @@ def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
 
     h = History.load(run)
     return np.asarray(h["params"]), np.asarray(h.reward)
-
-
-def distinct(params: np.ndarray, rewards: np.ndarray, line: float, radius: float) -> int:
-    """How many of the sets >= line are distinct gaits (`metrics.distinct` in the unit cube)."""
-    from mjxcpg import metrics
-    from mjxcpg.space import SearchSpace
-
-    u = SearchSpace.default().to_unit(params)
-    return metrics.distinct(u, rewards, rewards >= line, radius)
 
 
 # -------------------------------------------------------------------- stages
@@ -350,28 +348,36 @@ def _counts(run: Path, lines=(0.07, 0.1)) -> dict:
 
 
 COMPARE_SHARDS = 2  # shard processes run side by side (`mjxcpg compare --shard K/N`)
-WALK_SEEDS = 3  # seeds per algorithm whose qualified sets are checked for stepping
 # The report's claims, as one-sided tests "A finds more than B" at the full budget.
-CLAIMS = [
-    ("BO finds more qualified sets than random search", "bo", "random"),
-    ("BO finds more than the GA", "bo", "ga"),
-    ("random search finds more than the GA (the GA weakest)", "random", "ga"),
-]
+# the lines and per-run measures the comparison tables show, as counts.csv / rank_tests.csv
+# name them, and how the README heads them
+SHOWN_LINES = (("-0.1", "fell (< −0.1)"), ("0.07", "≥ 0.07"), ("0.1", "≥ 0.1"),
+               ("walking", "walking"))  # fmt: skip
+SHOWN_EXTRAS = (("distinct_walking", "distinct walking gaits"), ("transfers", "transfer"),
+                ("repeats", "repeats"))  # fmt: skip
+TESTED = (("0.07", "≥ 0.07"), ("walking", "walking"), ("distinct_walking", "distinct walking"),
+          ("transfers", "transfer"))  # fmt: skip
 
 
 def _cell(r: dict) -> str:
     return f"{float(r['median']):.0f} [{float(r['q25']):.0f}, {float(r['q75']):.0f}]"
 
 
-def stage_compare(fresh: bool) -> None:
-    import csv
-    import tomllib
+def _line_key(text: str) -> str:
+    """counts.csv / rank_tests.csv name a line "-0.1", "0.07", "walking", "transfers", ...:
+    one spelling for floats and names alike."""
+    try:
+        return f"{float(text):g}"
+    except ValueError:
+        return text
 
-    out = RUNS / "report"
+
+def _run_comparison(name: str, config: str, fresh: bool) -> tuple[Path, list[float]]:
+    """`mjxcpg compare --config CONFIG` as COMPARE_SHARDS shard processes side by side into
+    runs/docs/NAME (reused when finished), then `mjxcpg show`; (directory, shard wall times)."""
+    out = RUNS / name
     if fresh:
         shutil.rmtree(out, ignore_errors=True)
-    cfg = tomllib.loads((ROOT / "experiments" / "report.toml").read_text())
-    algos, seeds, budget = cfg["algos"], cfg["seeds"], cfg["budget"]
     timing = [
         out / f"timing_shard_{k}_of_{COMPARE_SHARDS}.json" for k in range(1, 1 + COMPARE_SHARDS)
     ]
@@ -380,117 +386,251 @@ def stage_compare(fresh: bool) -> None:
         exe = Path(sys.executable).parent / "mjxcpg"
         procs = []
         for k in range(1, COMPARE_SHARDS + 1):
-            args = ["compare", "--config", "experiments/report.toml", "--out", str(out)]
+            args = ["compare", "--config", config, "--out", str(out)]
             args += ["--shard", f"{k}/{COMPARE_SHARDS}"]
             if out.exists():
                 args.append("--resume")
             print("$ mjxcpg " + " ".join(args), flush=True)
-            log = open(RUNS / f"report_shard_{k}.log", "w")
+            log = open(RUNS / f"{name}_shard_{k}.log", "w")
             procs.append(subprocess.Popen([str(exe), *args], cwd=ROOT, stdout=log, stderr=log))
             time.sleep(5)  # the first shard writes config.json
         codes = [p.wait() for p in procs]
         if any(codes):
-            raise SystemExit(f"a shard failed {codes}: see {RUNS}/report_shard_*.log")
+            raise SystemExit(f"a shard failed {codes}: see {RUNS}/{name}_shard_*.log")
     mjxcpg("show", out)
-    shard_wall = [json.loads(t.read_text())["wall_s"] for t in timing]
-    shutil.copy(out / "counts.png", DOCS / "compare.png")
-    shutil.copy(out / "counts.csv", DOCS / "compare_counts.csv")
-    shutil.copy(out / "rank_tests.csv", DOCS / "compare_rank_tests.csv")
+    return out, [json.loads(t.read_text())["wall_s"] for t in timing]
+
+
+def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[str, dict]:
+    """The README's text for a finished comparison: counts, per-run measures, rank tests and
+    the report's claims on the report's lines and on walks; and the raw figures."""
+    import csv
+    import tomllib
+
+    cfg = tomllib.loads((ROOT / config).read_text())
+    algos, seeds, budget = cfg["algos"], cfg["seeds"], cfg["budget"]
     rows_csv = list(csv.DictReader((out / "counts.csv").open()))
     tests = list(csv.DictReader((out / "rank_tests.csv").open()))
-    by = {(r["algorithm"], int(r["evaluations"]), float(r["line"])): r for r in rows_csv}
+    extras = list(csv.DictReader((out / "extras.csv").open()))
+    by = {(r["algorithm"], int(r["evaluations"]), _line_key(r["line"])): r for r in rows_csv}
     rows = []
     for algo in algos:
         for cp in cfg["checkpoints"]:
-            if (algo, cp, 0.07) in by:
-                n = by[(algo, cp, 0.07)]["seeds"]
-                rows.append([algo, cp, n] + [_cell(by[(algo, cp, x)]) for x in cfg["lines"]])
-    text = table(["algorithm", "evals", "seeds", "fell (< −0.1)", "≥ 0.07", "≥ 0.1"], rows)
-    # p-values of "row finds more than column" at the full budget, line 0.07, Holm-adjusted
-    t07 = {(t["a"], t["b"]): t for t in tests if float(t["line"]) == 0.07}
-    prow = [
-        [a] + ["–" if a == b else f"{float(t07[(a, b)]['p_holm']):.2g}" for b in algos]
-        for a in algos
-    ]
+            if (algo, cp, "0.07") in by:
+                n = by[(algo, cp, "0.07")]["seeds"]
+                rows.append([algo, cp, n] + [_cell(by[(algo, cp, k)]) for k, _ in SHOWN_LINES])
+    text = table(["algorithm", "evals", "seeds", *(h for _, h in SHOWN_LINES)], rows)
+    per_run: dict[str, dict[str, list[float]]] = {}
+    for r in extras:
+        for key, _ in SHOWN_EXTRAS:
+            v = r[key]
+            per_run.setdefault(r["algorithm"], {}).setdefault(key, []).append(
+                float(v) if v not in ("", "None") else np.nan
+            )
+    erows = []
+    for algo in algos:
+        cells = []
+        for key, _ in SHOWN_EXTRAS:
+            v = np.array(per_run.get(algo, {}).get(key, []), float)
+            v = v[np.isfinite(v)]
+            if len(v) == 0:
+                cells.append("–")
+                continue
+            q25, med, q75 = np.percentile(v, [25, 50, 75])
+            cells.append(f"{med:.0f} [{q25:.0f}, {q75:.0f}]")
+        per_seed = " ".join(f"{v:.0f}" for v in per_run.get(algo, {}).get("transfers", []))
+        erows.append([algo, *cells, per_seed])
+    walks = sum(float(r["transfer_walks"] or 0) for r in extras)
+    secs = sum(float(r["transfer_seconds"] or 0) for r in extras)
     text += (
         f"\n\nMedian [25th, 75th percentile] over seeds 0-{seeds - 1}, native backend, "
         f"{machine()}; {COMPARE_SHARDS} shard processes side by side "
-        f"(`mjxcpg compare --config experiments/report.toml --shard K/{COMPARE_SHARDS}`), "
+        f"(`mjxcpg compare --config {config} --shard K/{COMPARE_SHARDS}`), "
         f"{max(shard_wall) / 60:.0f} min wall ({sum(shard_wall) / 60:.0f} min of shard time). "
-        f"One-sided Mann-Whitney U over seeds at {budget} evaluations, sets ≥ 0.07: "
-        "Holm-adjusted p-value of \"the row's algorithm finds more than the column's\" "
-        "(all lines, raw and adjusted p and effect sizes in `docs/compare_rank_tests.csv`):\n\n"
+        'Walking: ≥ 0.07 and a walking gait ("What counts as walking"). Per run, at '
+        f"{budget} evaluations: distinct walking gaits (walking sets thinned to "
+        f"{DISTINCT_RADIUS} apart in the unit cube, best first), how many of them transfer "
+        '(walk on ≥ 80 % of the floor and robot panel, "Floors a real NAO meets"), and '
+        "repeats (evaluations within 1e-3 of an earlier one):\n\n"
     )
-    text += table(["row > column", *algos], prow, "l" + "r" * len(algos))
+    text += table(["algorithm", *(h for _, h in SHOWN_EXTRAS), "transfer, per seed"], erows)
+    text += (
+        f"\n\nThe transfer checks cost {walks:.0f} native walks, {secs / 60:.1f} min in all "
+        "(inside the wall time above)."
+    )
+    # p-values of "row finds more than column" at the full budget, Holm-adjusted per line
+    for key, head in TESTED:
+        tl = {(t["a"], t["b"]): t for t in tests if _line_key(t["line"]) == key}
+        if not tl:
+            continue
+        prow = [
+            [a] + ["–" if a == b else f"{float(tl[(a, b)]['p_holm']):.2g}" for b in algos]
+            for a in algos
+        ]
+        text += (
+            f"\n\nOne-sided Mann-Whitney U over seeds, {head}: Holm-adjusted p of \"the row's "
+            "algorithm finds more than the column's\":\n\n"
+        )
+        text += table(["row > column", *algos], prow, "l" + "r" * len(algos))
+    from mjxcpg.compare import CLAIMS
+
     claims = []
     for what, a, b in CLAIMS:
         if a in algos and b in algos:
-            for line in (0.07, 0.1):
-                t = next(t for t in tests if (t["a"], t["b"], float(t["line"])) == (a, b, line))
+            for key, head in (("0.07", "≥ 0.07"), ("0.1", "≥ 0.1"), *TESTED[1:]):
+                t = next(
+                    (t for t in tests if (t["a"], t["b"], _line_key(t["line"])) == (a, b, key)),
+                    None,
+                )
+                if t is None:
+                    continue
                 claims.append(
                     [
                         what,
-                        f"≥ {line}",
+                        head,
                         f"{float(t['median_a']):.0f} vs {float(t['median_b']):.0f}",
                         f"{float(t['effect']):.2f}",
                         f"{float(t['p']):.2g}",
                         f"{float(t['p_holm']):.2g}",
+                        "holds" if float(t["p_holm"]) < 0.05 else "not shown",
                     ]
                 )
-    ga_zero = (
-        [int(v) for v in by[("ga", budget, 0.1)]["per_seed"].split()]
-        if ("ga", budget, 0.1) in by
-        else []
-    )
-    text += "\n\nThe report's claims, tested:\n\n" + table(
-        ["claim", "line", "medians", "P(A > B)", "p", "p (Holm)"], claims, "llrrrr"
-    )
-    if ga_zero:
-        text += (
-            f'\n\n"No GA sample above 0.1 within {budget}": {sum(v == 0 for v in ga_zero)} of '
-            f"{len(ga_zero)} GA seeds found none (per seed: {' '.join(map(str, ga_zero))})."
+    if claims:
+        text += "\n\nThe report's claims, tested on its lines and on walks:\n\n" + table(
+            ["claim", "measure", "medians", "P(A > B)", "p", "p (Holm)", "at 5 %"],
+            claims,
+            "llrrrrl",
         )
-    dist_rows, dist = [], {}
-    for algo in algos:
-        d = [
-            distinct(*run_rewards(run_dir(out, algo, seed)), 0.07, DISTINCT_RADIUS)
-            for seed in range(seeds)
-        ]
-        dist[algo] = d
-        q25, med, q75 = np.percentile(d, [25, 50, 75])
-        dist_rows.append([algo, f"{med:.0f} [{q25:.0f}, {q75:.0f}]", " ".join(map(str, d))])
-    text += (
-        "\n\nA count of qualified sets rewards piling samples into one basin: a converged "
-        "CMA-ES or a κ = 1 phase of BO places many near-identical points, nearly the same gait. "
-        f"Distinct sets ≥ 0.07 (greedy thinning, best first, {DISTINCT_RADIUS} apart in the unit "
-        "cube), per seed:\n\n"
-    )
-    text += table(["algorithm", "distinct sets ≥ 0.07, median [IQR]", "per seed"], dist_rows)
-    walk_rows, walk = [], {}
-    for algo in algos:
-        got, checked = 0, 0
-        for seed in range(min(WALK_SEEDS, seeds)):
-            x, r = run_rewards(run_dir(out, algo, seed))
-            w, c = walking_share(None, x[:budget], r[:budget], 0.1, seed)
-            got, checked = got + w, checked + c
-        walk[algo] = (got, checked)
-        walk_rows.append([algo, f"{got} of {checked}" if checked else "– (none ≥ 0.1)"])
-    text += (
-        f"\n\nOf the sets ≥ 0.1 of seeds 0-{min(WALK_SEEDS, seeds) - 1} (up to {WALK_SAMPLE} "
-        "sampled per run), how many really step (`gait.analyse`):\n\n"
-    )
-    text += table(["algorithm", "walking among the sets ≥ 0.1 checked"], walk_rows)
+    lead = {}
+    for key, head in (("walking", "walking sets"), ("distinct_walking", "distinct walking "
+                      "gaits"), ("transfers", "gaits that transfer")):  # fmt: skip
+        med = {}
+        for algo in algos:
+            if key == "walking":
+                r = by.get((algo, budget, "walking"))
+                med[algo] = float(r["median"]) if r else np.nan
+            else:
+                v = np.array(per_run.get(algo, {}).get(key, []), float)
+                med[algo] = float(np.nanmedian(v)) if np.isfinite(v).any() else np.nan
+        best = max(algos, key=lambda a: -np.inf if np.isnan(med[a]) else med[a])
+        lead[key] = {"best": best, "medians": med}
+        text += (
+            f"\n\nMost {head}: **{best}** (median {med[best]:.0f})."
+            if key == "walking"
+            else (f" Most {head}: **{best}** (median {med[best]:.0f}).")
+        )
+    data = {"config": cfg, "rows": rows_csv, "tests": tests, "extras": extras,
+            "shard_wall_s": shard_wall, "lead": lead, "transfer_walks": walks,
+            "transfer_seconds": secs}  # fmt: skip
+    return text, data
+
+
+def stage_compare(fresh: bool) -> None:
+    """The README's 10-seed comparison (experiments/report.toml)."""
+    out, wall = _run_comparison("report", "experiments/report.toml", fresh)
+    shutil.copy(out / "counts.png", DOCS / "compare.png")
+    for name in ("counts", "rank_tests", "extras"):
+        shutil.copy(out / f"{name}.csv", DOCS / f"compare_{name}.csv")
+    text, data = comparison_text(out, "experiments/report.toml", wall)
     splice("compare", text)
-    save(
-        "compare",
-        {
-            "rows": rows_csv,
-            "tests": tests,
-            "shard_wall_s": shard_wall,
-            "walking": walk,
-            "distinct_0.07": dist,
-        },
+    save("compare", data)
+
+
+def stage_walk(fresh: bool) -> None:
+    """The comparison under `--objective walk` (experiments/walk.toml)."""
+    out, wall = _run_comparison("walk", "experiments/walk.toml", fresh)
+    shutil.copy(out / "counts.png", DOCS / "compare_walk.png")
+    text, data = comparison_text(out, "experiments/walk.toml", wall)
+    splice("walk", text)
+    save("walk", data)
+
+
+def stage_bo_repeats(fresh: bool) -> None:
+    """BO with and without the minimum separation, 10 seeds each: repeats and distinct walking
+    gaits (the default BO runs are the 10-seed comparison's)."""
+    import csv
+
+    from mjxcpg.stats import rank_test
+
+    base, wall = _run_comparison("bo_repeats", "experiments/bo_repeats.toml", fresh)
+    report = RUNS / "report"
+    if not (report / "extras.csv").exists():
+        raise SystemExit("run the compare stage first: its BO runs are the default BO")
+    mjxcpg("show", report)
+    got = {}
+    for label, d in (("min_separation 0.01 (default)", report), ("min_separation 0", base)):
+        rows = [r for r in csv.DictReader((d / "extras.csv").open()) if r["algorithm"] == "bo"]
+        got[label] = {k: [float(r[k]) for r in rows] for k in ("distinct_walking", "repeats")}
+        counts = {
+            r["line"]: r
+            for r in csv.DictReader((d / "counts.csv").open())
+            if r["algorithm"] == "bo" and int(r["evaluations"]) == 1200
+        }
+        got[label]["walking"] = [float(v) for v in counts["walking"]["per_seed"].split()]
+        got[label]["0.07"] = [float(v) for v in counts["0.07"]["per_seed"].split()]
+    a, b = got.values()
+    rows = []
+    for label, g in got.items():
+        cells = []
+        for k in ("repeats", "0.07", "walking", "distinct_walking"):
+            q25, med, q75 = np.percentile(g[k], [25, 50, 75])
+            cells.append(f"{med:.0f} [{q25:.0f}, {q75:.0f}]")
+        rows.append([label, *cells])
+    test = rank_test(a["distinct_walking"], b["distinct_walking"])
+    worse = rank_test(b["distinct_walking"], a["distinct_walking"])
+    text = table(["BO", "repeats", "≥ 0.07", "walking", "distinct walking gaits"], rows)
+    text += (
+        f"\n\n10 seeds each, 1200 evaluations, native backend, {machine()}. Repeats: evaluations "
+        "within 1e-3 (unit cube) of an earlier one, out of 1200. One-sided Mann-Whitney U on "
+        f"distinct walking gaits: the default finds more, p = {test['p']:.2g} "
+        f"(P(A > B) = {test['effect']:.2f}); finds fewer, p = {worse['p']:.2g}."
     )
+    splice("bo_repeats", text)
+    save("bo_repeats", {"runs": got, "more": test, "fewer": worse, "shard_wall_s": wall})
+
+
+def stage_default(fresh: bool) -> None:
+    """The default `mjxcpg compare` (random, GA, BO; seed 0), timed: counts with the walking
+    line, distinct walking gaits, transfers and repeats."""
+    import csv
+
+    out = RUNS / "default"
+    if fresh or not (out / "timing.json").exists():
+        shutil.rmtree(out, ignore_errors=True)
+        t0 = time.perf_counter()
+        mjxcpg("compare", "--out", out)
+        wall = time.perf_counter() - t0
+    else:
+        wall = json.loads((out / "timing.json").read_text())["wall_s"]
+        mjxcpg("show", out)
+    counts = {
+        (r["algorithm"], _line_key(r["line"])): r
+        for r in csv.DictReader((out / "counts.csv").open())
+        if int(r["evaluations"]) == 1200
+    }
+    extras = {r["algorithm"]: r for r in csv.DictReader((out / "extras.csv").open())}
+    rows = []
+    for algo in extras:
+        c = [f"{float(counts[(algo, k)]['median']):.0f}" for k, _ in SHOWN_LINES]
+        e = extras[algo]
+        rows.append(
+            [
+                algo,
+                *c,
+                e["distinct_walking"],
+                f"{e['transfers']} of {e['transfer_checked']}",
+                e["repeats"],
+            ]  # fmt: skip
+        )
+    head = ["algorithm", *(h for _, h in SHOWN_LINES), "distinct walking gaits"]
+    text = table(head + ["transfer (of those checked)", "repeats"], rows)
+    text += (
+        f"\n\n{machine()}, {wall / 60:.1f} min wall (the whole command, with the transfer "
+        "checks; warm compile caches)."
+    )
+    splice("default", text)
+    save("default", {"counts": list(counts.values()), "extras": list(extras.values()),
+                     "wall_s": wall})  # fmt: skip
 
 
 def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
@@ -877,7 +1017,10 @@ STAGES = {
     "contact": stage_contact,
     "sweep": stage_sweep,
     "fidelity": stage_fidelity,
+    "default": stage_default,
     "compare": stage_compare,
+    "walk": stage_walk,
+    "bo_repeats": stage_bo_repeats,
     "variants": stage_variants,
     "robustness": stage_robustness,
 }

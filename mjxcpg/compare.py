@@ -301,6 +301,14 @@ class Shown:
     extras: dict = field(default_factory=dict)  # per algorithm, per seed: compare.run_extras
 
 
+# The report's claims, each a one-sided rank test "A finds more than B" (a row of rank_tests),
+# tested on the report's lines and on walks (`show`, the report page, the README).
+CLAIMS = (
+    ("BO finds more than random search", "bo", "random"),
+    ("BO finds more than the GA", "bo", "ga"),
+    ("random search finds more than the GA (the GA weakest)", "random", "ga"),
+)
+
 # Per-run measures beside the counts (`run_extras`), each tested like a count line (more is
 # better): distinct walking gaits, and those of them that transfer (`transfer.py`).
 TESTED_EXTRAS = {

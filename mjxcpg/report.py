@@ -47,12 +47,6 @@ GAITS = 3  # best gaits shown per algorithm
 # The animations: small and cheap (software OpenGL renders them on the CPU), the whole walk.
 FRAME_WIDTH, FRAME_HEIGHT = 200, 150
 FPS = 10.0
-# The report's claims, each a one-sided rank test "A finds more than B" (a row of rank_tests).
-CLAIMS = (
-    ("BO finds more qualified sets than random search", "bo", "random"),
-    ("BO finds more than the GA", "bo", "ga"),
-    ("random search finds more than the GA (the GA weakest)", "random", "ga"),
-)
 
 
 def check_out(path: str | os.PathLike) -> Path:
@@ -407,8 +401,11 @@ def _table(
 
 
 def _label(line) -> str:
+    from mjxcpg.compare import TESTED_EXTRAS
     from mjxcpg.metrics import line_label
 
+    if line in TESTED_EXTRAS:
+        return TESTED_EXTRAS[line]
     try:
         return line_label(line)
     except (TypeError, ValueError):  # a line the metrics module does not know: its own name
@@ -544,6 +541,8 @@ def _tests_html(shown) -> str:
             body.append([a, *cells])
         out.append(f"<h3>{_e(_label(line))}</h3>")
         out.append(_table(["row > column", *names], body, [False, *([True] * len(names))]))
+    from mjxcpg.compare import CLAIMS
+
     claims = []
     for what, a, b in CLAIMS:
         for line in lines:
