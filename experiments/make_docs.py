@@ -718,13 +718,17 @@ def stage_robustness(fresh: bool) -> None:
         if fresh or not path.exists():
             mjxcpg("robustness", run, "--line", 0.1, "--trials", 16)
         if not path.exists():
-            rows.append([algo, "–", "–"])
+            rows.append([algo, "–", "–", "–"])
             continue
         r = json.loads(path.read_text())
         data[algo] = r
-        share = r.get("fraction_at_or_above_0.1")
-        rows.append([algo, r["n_sets"], f"{share:.0%}" if share is not None else "–"])
-    text = table(["algorithm", "sets ≥ 0.1 (seed 0)", "perturbed walks still ≥ 0.1"], rows)
+        cells = []
+        for key in ("fraction_at_or_above_0.1", "fraction_walking"):
+            share = r.get(key)
+            cells.append(f"{share:.0%}" if share is not None else "–")
+        rows.append([algo, r["n_sets"], *cells])
+    head = ["algorithm", "sets ≥ 0.1 (seed 0)", "perturbed walks still ≥ 0.1"]
+    text = table(head + ["perturbed walks walking (≥ 0.07, walking)"], rows)
     splice("robustness", text)
     save("robustness", data)
 
