@@ -62,7 +62,6 @@ V1_WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.
 
 SWEEP_SEEDS = (0, 1)
 VARIANT_ALGOS = ("random", "ga", "bo", "cmaes")
-WALK_SAMPLE = 30  # qualified sets checked for stepping per run (all when fewer)
 
 
 # ------------------------------------------------------------------ plumbing
@@ -109,23 +108,6 @@ def machine() -> str:
     from mjxcpg.bench import cpu_name
 
     return cpu_name()
-
-
-def walking_share(model_path, params: np.ndarray, rewards: np.ndarray, line: float, seed=0):
-    """(walking, checked) among the sets >= line: gait.analyse of up to WALK_SAMPLE of them."""
-    from mjxcpg import gait
-    from mjxcpg.evaluator import Evaluator
-    from mjxcpg.robot import load_model
-
-    idx = np.flatnonzero(rewards >= line)
-    if len(idx) > WALK_SAMPLE:
-        idx = np.sort(np.random.default_rng(seed).choice(idx, WALK_SAMPLE, replace=False))
-    if len(idx) == 0:
-        return 0, 0
-    model = load_model(model_path)
-    ev = Evaluator(backend="native", model=model, model_path=model_path)
-    walking = sum(gait.analyse(model, ev.trace(params[i]).qpos).walking for i in idx)
-    return int(walking), len(idx)
 
 
 def run_dir(out: Path, algo: str, seed: int) -> Path:
@@ -348,7 +330,6 @@ def _counts(run: Path, lines=(0.07, 0.1)) -> dict:
 
 
 COMPARE_SHARDS = 2  # shard processes run side by side (`mjxcpg compare --shard K/N`)
-# The report's claims, as one-sided tests "A finds more than B" at the full budget.
 # the lines and per-run measures the comparison tables show, as counts.csv / rank_tests.csv
 # name them, and how the README heads them
 SHOWN_LINES = (("-0.1", "fell (< −0.1)"), ("0.07", "≥ 0.07"), ("0.1", "≥ 0.1"),
@@ -680,31 +661,36 @@ def stage_variants(fresh: bool) -> None:
             args = ["--algos", ",".join(VARIANT_ALGOS), "--seeds", 1, "--backend", "native"]
             args += ["--out", out, *extra, *(["--model", path] if path else [])]
             mjxcpg("compare", *args, *(["--resume"] if out.exists() else []))
+        from mjxcpg.compare import run_outcomes
+        from mjxcpg.history import History
+
         counts = {}
         for algo in VARIANT_ALGOS:
             run = run_dir(out, algo, 0)
-            x, r = run_rewards(run)
             c = _counts(run)
-            c["walking"], c["checked"] = walking_share(path, x[:1200], r[:1200], 0.1)
+            rec = run_outcomes(History.load(run))[:1200]
+            c["walking"] = int(((rec["reward"] >= 0.07) & rec["walking"]).sum())
             counts[algo] = c
         order = sorted(VARIANT_ALGOS, key=lambda a: -counts[a][">=0.07"])
-        ranking = " > ".join(order)
-        data[name] = {"counts": counts, "ranking": ranking}
+        walk_order = sorted(VARIANT_ALGOS, key=lambda a: -counts[a]["walking"])
+        ranking, walk_ranking = " > ".join(order), " > ".join(walk_order)
+        data[name] = {"counts": counts, "ranking": ranking, "walking_ranking": walk_ranking}
         rows.append(
             [name]
             + [
                 f"{counts[a]['>=0.07']} / {counts[a]['>=0.1']} ({counts[a]['walking']}w)"
                 for a in VARIANT_ALGOS
             ]
-            + [ranking]
+            + [ranking, walk_ranking]
         )
-    text = table(["model", *VARIANT_ALGOS, "ranking at 0.07"], rows, "lrrrrl")
+    head = ["model", *VARIANT_ALGOS, "ranking at 0.07", "ranking by walking sets"]
+    text = table(head, rows, "lrrrrll")
     text += (
         "\n\nSets ≥ 0.07 / ≥ 0.1 in the first 1200 evaluations, seed 0, native backend, and in "
-        f"brackets how many of the sets ≥ 0.1 step (`gait.analyse`, up to {WALK_SAMPLE} "
-        "checked). `servos as in 0.1`: this model's contacts and solver with the 0.1 servos "
-        "(2.5-3.6x too slow); friction: sole and floor μ; the report's CPG start: the "
-        "pacemaker kicked by a negative extensor potential instead of started on its cycle."
+        "brackets the walking sets (≥ 0.07 and walking, measured in the walk). `servos as in "
+        "0.1`: this model's contacts and solver with the 0.1 servos (2.5-3.6x too slow); "
+        "friction: sole and floor μ; the report's CPG start: the pacemaker kicked by a "
+        "negative extensor potential instead of started on its cycle."
     )
     splice("variants", text)
     save("variants", data)
