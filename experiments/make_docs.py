@@ -482,7 +482,7 @@ def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[st
             claims,
             "llrrrrl",
         )
-    lead = {}
+    lead, most = {}, []
     for key, head in (("walking", "walking sets"), ("distinct_walking", "distinct walking "
                       "gaits"), ("transfers", "gaits that transfer")):  # fmt: skip
         med = {}
@@ -495,11 +495,8 @@ def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[st
                 med[algo] = float(np.nanmedian(v)) if np.isfinite(v).any() else np.nan
         best = max(algos, key=lambda a: -np.inf if np.isnan(med[a]) else med[a])
         lead[key] = {"best": best, "medians": med}
-        text += (
-            f"\n\nMost {head}: **{best}** (median {med[best]:.0f})."
-            if key == "walking"
-            else (f" Most {head}: **{best}** (median {med[best]:.0f}).")
-        )
+        most.append(f"Most {head}: **{best}** (median {med[best]:.0f}).")
+    text += "\n\n" + " ".join(most)
     data = {"config": cfg, "rows": rows_csv, "tests": tests, "extras": extras,
             "shard_wall_s": shard_wall, "lead": lead, "transfer_walks": walks,
             "transfer_seconds": secs}  # fmt: skip

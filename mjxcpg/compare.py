@@ -454,7 +454,8 @@ def run_compare(
                 resume=resume and path.exists(),
                 progress=meter if progress else None,
             )
-            checker = checker or native_evaluator(evaluator)
+            if checker is None:
+                checker = native_evaluator(evaluator)
             _check_transfers(path, algo, seed, cfg.budget, checker, progress)
             if progress and sys.stderr.isatty():
                 print(file=sys.stderr)  # ends the run's status line

@@ -127,7 +127,8 @@ class Batch:
         )
 
 
-def _fsync_dir(path: Path) -> None:
+def fsync_dir(path: Path) -> None:
+    """Make a rename in `path` durable (the directory's entry, not only the file)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -135,7 +136,7 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write) -> None:
     """Write a file through `write(fileobj)` so that it appears whole or not at all."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
@@ -147,7 +148,7 @@ def _atomic_write(path: Path, write) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)
 
 
 def _batch_path(root: Path, number: int) -> Path:
@@ -262,7 +263,7 @@ class History:
     def write_meta(self) -> None:
         """Write meta.json atomically."""
         text = json.dumps(self.meta, indent=2, sort_keys=True).encode()
-        _atomic_write(self.path / META_FILE, lambda f: f.write(text))
+        atomic_write(self.path / META_FILE, lambda f: f.write(text))
 
     def append(self, batch: Batch) -> Path:
         """Write the next batch's file atomically, then keep it in memory; returns its path."""
@@ -279,7 +280,7 @@ class History:
             )
         path = _batch_path(self.path, batch.number)
         arrays = batch.to_arrays()
-        _atomic_write(path, lambda f: np.savez(f, **arrays))
+        atomic_write(path, lambda f: np.savez(f, **arrays))
         self.batches.append(batch)
         return path
 

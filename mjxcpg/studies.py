@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import RunError, UsageError
+from mjxcpg.history import fsync_dir
 
 # Optuna's RDB storage on SQLite, and its journal file.
 SQLITE_FORMATS = (".db", ".sqlite")
@@ -125,7 +126,7 @@ def write(
     finally:
         optuna.logging.set_verbosity(verbosity)
         _clean(tmp)
-    _fsync_dir(out.parent)
+    fsync_dir(out.parent)
     return Written(out, tuple(names), sum(len(ts) for _, _, ts in built))
 
 
@@ -301,11 +302,3 @@ def _clean(tmp: Path) -> None:
     for p in (tmp, *(tmp.with_name(tmp.name + s) for s in ("-journal", "-wal", "-shm", ".lock"))):
         if p.is_symlink() or p.exists():
             p.unlink()
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg.history import atomic_write
 from mjxcpg.metrics import WALKING_REWARD, distinct_indices, outcomes
 
 TRANSFER_SHARE = 0.8  # of the panel a set must walk on
@@ -167,9 +168,8 @@ def ensure(run: Path, history, evaluator, budget: int | None = None) -> dict:
     out = {"key": key, "definition": definition(), "sets": idx.tolist(), **out}
     out["checked"] = len(idx)
     out["transferred"] = int(np.sum(out["transfers"]))
-    tmp = run / f".{RESULT_FILE}.tmp"
-    tmp.write_text(json.dumps(out, indent=1))
-    tmp.replace(path)
+    text = json.dumps(out, indent=1).encode()
+    atomic_write(path, lambda f: f.write(text))
     return out
 
 

@@ -43,9 +43,7 @@ def test_the_panel_fields_change_only_what_each_variant_names(model):
     contact = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
     assert fields["geom_friction"].shape == (2 * v, model.ngeom, 3) and noise.shape == (2 * v, 21)
     for k, name in enumerate(NAMES):
-        changed = {
-            f for f, a in fields.items() if not np.array_equal(a[k], getattr(model, f)) or False
-        }
+        changed = {f for f, a in fields.items() if not np.array_equal(a[k], getattr(model, f))}
         expect = {
             "nominal": set(),
             "friction 0.6": {"geom_friction"},
