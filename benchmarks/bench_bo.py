@@ -41,7 +41,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from mjxcpg.algorithms import gp, make
+from mjxcpg.algorithms import make
+from mjxcpg.algorithms.bo import gp
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -26,7 +26,7 @@ import argparse
 import json
 import time
 
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.runtime.devices import use_cpu_cores
 
 use_cpu_cores()
 
@@ -34,11 +34,11 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 from workloads import walkers  # noqa: E402  (benchmarks/workloads.py)
 
-from mjxcpg import cache  # noqa: E402
 from mjxcpg.backends.base import bucket_size  # noqa: E402
-from mjxcpg.bench import survivors, walking_states  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
-from mjxcpg.space import SearchSpace  # noqa: E402
+from mjxcpg.runtime import cache  # noqa: E402
+from mjxcpg.study.bench import survivors, walking_states  # noqa: E402
+from mjxcpg.walk.space import SearchSpace  # noqa: E402
 
 
 def old_slot_steps(steps: np.ndarray, horizon: int, buckets=(8, 32, 128, 512), chunk=50) -> int:

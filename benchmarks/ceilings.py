@@ -7,7 +7,7 @@ interleaved, medians of `--repeats`:
 
 - the stand pose (the ceiling `mjxcpg bench` first measured);
 - the states MJX's own walks reach after 150 control steps (near-walkers: the gaits of
-  `experiments/walkers.json` with 0.5 % noise, one per slot);
+  `tests/data/walkers.json` with 0.5 % noise, one per slot);
 - the same sets' states after 150 control steps walked by MuJoCo C (`bench.walking_states`,
   the walking ceiling `mjxcpg bench` prints).
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.runtime.devices import use_cpu_cores
 
 use_cpu_cores()
 
@@ -29,10 +29,10 @@ import numpy as np  # noqa: E402
 from mujoco import mjx  # noqa: E402
 from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
-from mjxcpg import cache  # noqa: E402
-from mjxcpg.bench import WALKING_AFTER, walking_states  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
-from mjxcpg.space import SearchSpace  # noqa: E402
+from mjxcpg.runtime import cache  # noqa: E402
+from mjxcpg.study.bench import WALKING_AFTER, walking_states  # noqa: E402
+from mjxcpg.walk.space import SearchSpace  # noqa: E402
 
 
 def main() -> int:

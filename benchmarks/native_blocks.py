@@ -8,7 +8,7 @@ one call and one device-to-host copy per control step (`block` = 0). Both run in
 the same batches, interleaved, medians of `--repeats` calls; the walks must agree bit for bit.
 Workloads: uniform sets from the default space (most fall within a second; the comparison's
 random search and first GA generations) and near-walkers (the gaits of
-`experiments/walkers.json` with 1 % noise; BO's late batches look like these).
+`tests/data/walkers.json` with 1 % noise; BO's late batches look like these).
 """
 
 from __future__ import annotations
@@ -17,17 +17,17 @@ import argparse
 import statistics
 import time
 
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.runtime.devices import use_cpu_cores
 
 use_cpu_cores()
 
 import numpy as np  # noqa: E402
 from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
-from mjxcpg import cache  # noqa: E402
 from mjxcpg.backends.native import OPEN_LOOP_BLOCK  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
-from mjxcpg.space import SearchSpace  # noqa: E402
+from mjxcpg.runtime import cache  # noqa: E402
+from mjxcpg.walk.space import SearchSpace  # noqa: E402
 
 FIELDS = ("reward", "fell", "diverged", "steps", "dx", "dy")
 

@@ -5,7 +5,7 @@
 Each `--pools` entry is one MJX evaluator's pool sizes (`+` separated: a batch starts in one and
 carries its last walks down into the narrower ones, `mjxcpg/backends/mjx.py`). All run in one
 process on the same two workloads: uniform sets from the default space, and near-walkers (the
-gaits of `experiments/walkers.json` with 1 % noise; a third of them fall). Programs are compiled
+gaits of `tests/data/walkers.json` with 1 % noise; a third of them fall). Programs are compiled
 first (`prepare`), then one call per evaluator and workload is timed.
 """
 
@@ -14,16 +14,16 @@ from __future__ import annotations
 import argparse
 import time
 
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.runtime.devices import use_cpu_cores
 
 use_cpu_cores()
 
 import numpy as np  # noqa: E402
 from workloads import near_walkers  # noqa: E402  (benchmarks/workloads.py)
 
-from mjxcpg import cache  # noqa: E402
 from mjxcpg.evaluator import Evaluator  # noqa: E402
-from mjxcpg.space import SearchSpace  # noqa: E402
+from mjxcpg.runtime import cache  # noqa: E402
+from mjxcpg.walk.space import SearchSpace  # noqa: E402
 
 
 def main() -> int:

@@ -1,6 +1,6 @@
 """Workloads the benchmark scripts share (imported from the scripts' own folder).
 
-`walkers()` are the walking gaits kept in `experiments/walkers.json`; `near_walkers` draws n
+`walkers()` are the walking gaits kept in `tests/data/walkers.json`; `near_walkers` draws n
 of them with Gaussian noise of `noise` x the parameter range, clipped to the space: gaits like
 BO's late batches, some of which fall.
 """
@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-WALKERS = Path(__file__).resolve().parent.parent / "experiments" / "walkers.json"
+WALKERS = Path(__file__).resolve().parent.parent / "tests" / "data" / "walkers.json"
 
 
 def walkers() -> np.ndarray:
-    """The walking gaits of experiments/walkers.json, (k, 10) physical parameter sets."""
+    """The walking gaits of tests/data/walkers.json, (k, 10) physical parameter sets."""
     return np.array([w["params"] for w in json.loads(WALKERS.read_text())["walkers"]])
 
 

@@ -22,15 +22,15 @@ def main(argv=None) -> int:
     p.add_argument("--backend", choices=("mjx", "native"), default="native")
     p.add_argument("-n", type=int, default=2000, help="uniform sets besides the corners")
     args = p.parse_args(argv)
-    from mjxcpg import cache
-    from mjxcpg.devices import use_cpu_cores
+    from mjxcpg.runtime import cache
+    from mjxcpg.runtime.devices import use_cpu_cores
 
     use_cpu_cores()
     cache.configure()
     import numpy as np
 
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     corners = np.array(list(product(*zip(space.low, space.high, strict=True))))

@@ -32,8 +32,8 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mjxcpg import gait
     from mjxcpg.evaluator import Evaluator
+    from mjxcpg.walk import gait
 
     ev = Evaluator(backend="native")
     fig, axes = plt.subplots(len(SETS), 1, figsize=(9, 6.5))

@@ -13,7 +13,7 @@ results to docs/results/<stage>.json and its table into the README between the m
   torsional friction on an in-place sway, the README walkers and BO's distinct walking gaits; the
   share of the walkers' stance slide made at the friction cone.
 - sweep: `mjxcpg sweep -n 1200 --backend native --render-best` for seeds 0 and 1; the sweep table,
-  the best walker's GIF, and experiments/walkers.json (every walking set >= 0.1 of the two sweeps,
+  the best walker's GIF, and tests/data/walkers.json (every walking set >= 0.1 of the two sweeps,
   which tests/test_fidelity.py holds to the contact limits).
 - fidelity: servo step, push and contact measurements (mjxcpg.fidelity) on the model and on the
   0.1 model (assets/nao/nao_v1.xml): the servo and contact tables.
@@ -48,14 +48,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg.metrics import DISTINCT_RADIUS  # NumPy only: JAX is not started here
+from mjxcpg.search.counts import DISTINCT_RADIUS  # NumPy only: JAX is not started here
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 RESULTS = DOCS / "results"
 RUNS = ROOT / "runs" / "docs"
 README = ROOT / "README.md"
-WALKERS = ROOT / "experiments" / "walkers.json"
+WALKERS = ROOT / "tests" / "data" / "walkers.json"
 V1 = ROOT / "assets" / "nao" / "nao_v1.xml"
 # the 0.1 README's walker, found on the 0.1 model: its contact figures there
 V1_WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
@@ -105,21 +105,21 @@ def table(head: list[str], rows: list[list], align: str | None = None) -> str:
 
 def machine() -> str:
     """CPU model and core count, for the tables' captions."""
-    from mjxcpg.bench import cpu_name
+    from mjxcpg.study.bench import cpu_name
 
     return cpu_name()
 
 
 def run_dir(out: Path, algo: str, seed: int) -> Path:
     """Where a comparison keeps one algorithm's run of one seed."""
-    from mjxcpg import compare
+    from mjxcpg.study import compare
 
     return compare.run_dir(out, algo, seed)
 
 
 def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
     """(params (n, 10), reward (n,)) of a search run, in evaluation order."""
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     h = History.load(run)
     return np.asarray(h["params"]), np.asarray(h.reward)
@@ -127,9 +127,9 @@ def run_rewards(run: Path) -> tuple[np.ndarray, np.ndarray]:
 
 # -------------------------------------------------------------------- stages
 def stage_sweep(fresh: bool) -> None:
-    from mjxcpg import fidelity
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.robot import load_model
+    from mjxcpg.model.robot import load_model
+    from mjxcpg.study import fidelity
 
     rows, walkers, data = [], [], {}
     model = load_model()
@@ -196,7 +196,7 @@ def stage_sweep(fresh: bool) -> None:
     head = ["seed", "fell", "reward median / p99 / max", "≥ 0.07", "≥ 0.1"]
     head += ["walking of ≥ 0.07", "walking ≥ 0.1", "diverged", "wall"]
     text = table(head, rows)
-    text += f"\n\n({machine()}.) The walkers ≥ 0.1 (`experiments/walkers.json`):\n\n"
+    text += f"\n\n({machine()}.) The walkers ≥ 0.1 (`tests/data/walkers.json`):\n\n"
     wrows = []
     for w in walkers:
         params = ",".join(f"{v:.4f}" for v in w["params"])
@@ -213,15 +213,16 @@ def stage_sweep(fresh: bool) -> None:
     text += (
         "\n\nThe 4-decimal parameters above round the sets the sweep walked; walks are chaotic, so "
         "`mjxcpg evaluate --params` on them can end elsewhere. The full-precision sets are in "
-        "`experiments/walkers.json`."
+        "`tests/data/walkers.json`."
     )
     splice("sweep", text)
 
 
 def stage_fidelity(fresh: bool) -> None:
-    from mjxcpg import constants as C
-    from mjxcpg import cpg, fidelity
-    from mjxcpg.robot import actuator_ids, load_model
+    from mjxcpg.model import constants as C
+    from mjxcpg.model.robot import actuator_ids, load_model
+    from mjxcpg.study import fidelity
+    from mjxcpg.walk import cpg
 
     joints = ("LHipPitch", "LKneePitch", "LAnklePitch", "LHipRoll", "LAnkleRoll")
     joints += ("LHipYawPitch", "LShoulderPitch", "LShoulderRoll", "HeadYaw", "LWristYaw")
@@ -297,7 +298,7 @@ def stage_fidelity(fresh: bool) -> None:
     else:
         crow[0] += ["–", "–"]
     # the 0.1 model's figures while walking, measured on its own README walker
-    from mjxcpg.space import parse_params
+    from mjxcpg.walk.space import parse_params
 
     v1_walker = parse_params(V1_WALKER)
     from mjxcpg.evaluator import Evaluator
@@ -453,7 +454,7 @@ def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[st
             "algorithm finds more than the column's\":\n\n"
         )
         text += table(["row > column", *algos], prow, "l" + "r" * len(algos))
-    from mjxcpg.compare import CLAIMS
+    from mjxcpg.study.compare import CLAIMS
 
     claims = []
     for what, a, b in CLAIMS:
@@ -528,7 +529,7 @@ def stage_bo_repeats(fresh: bool) -> None:
     gaits (the default BO runs are the 10-seed comparison's)."""
     import csv
 
-    from mjxcpg.stats import rank_test
+    from mjxcpg.study.stats import rank_test
 
     base, wall = _run_comparison("bo_repeats", "experiments/bo_repeats.toml", fresh)
     report = RUNS / "report"
@@ -615,7 +616,7 @@ def _variant_models() -> dict[str, tuple[Path | None, list[str]]]:
     """name -> (model file, extra compare arguments) of each model variant."""
     import mujoco
 
-    from mjxcpg import constants as C
+    from mjxcpg.model import constants as C
 
     vdir = RUNS / "variant_models"
     vdir.mkdir(parents=True, exist_ok=True)
@@ -658,8 +659,8 @@ def stage_variants(fresh: bool) -> None:
             args = ["--algos", ",".join(VARIANT_ALGOS), "--seeds", 1, "--backend", "native"]
             args += ["--out", out, *extra, *(["--model", path] if path else [])]
             mjxcpg("compare", *args, *(["--resume"] if out.exists() else []))
-        from mjxcpg.compare import run_outcomes
-        from mjxcpg.history import History
+        from mjxcpg.search.history import History
+        from mjxcpg.study.compare import run_outcomes
 
         counts = {}
         for algo in VARIANT_ALGOS:
@@ -719,12 +720,12 @@ def stage_robustness(fresh: bool) -> None:
 def stage_welded(fresh: bool) -> None:
     """The welded default model against nao_v2.xml (all 24 hinges): the same 1200 uniform sets
     and the README walkers on both, native backend, one process."""
-    from mjxcpg import constants as C
-    from mjxcpg import gait
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.reward import STANDARD_LINES
-    from mjxcpg.robot import joint_qpos_adr, load_model, stand_qpos
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.model import constants as C
+    from mjxcpg.model.robot import joint_qpos_adr, load_model, stand_qpos
+    from mjxcpg.walk import gait
+    from mjxcpg.walk.reward import STANDARD_LINES
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     x = space.sample(np.random.default_rng(0), 1200)  # `mjxcpg sweep -n 1200 --seed 0`'s sets
@@ -804,7 +805,7 @@ def stage_welded(fresh: bool) -> None:
         f"{machine()}: fall verdicts agree on **{agree:.1%}** of them; of the {len(q)} sets "
         f">= 0.07 on either model, `gait.analyse` gives the same walking verdict on both for "
         f"{both}. Sweep wall time {wall['full'] / wall['welded']:.2f}x shorter on the welded "
-        "model.\n\nThe README walkers (`experiments/walkers.json`, found on the full model):\n\n"
+        "model.\n\nThe README walkers (`tests/data/walkers.json`, found on the full model):\n\n"
     )
     wrows = []
     for i in range(len(walkers)):
@@ -886,12 +887,13 @@ def stage_contact(fresh: bool) -> None:
     """The contact decision: the no-slip solver, solver convergence and torsional friction, on
     an in-place sway, the README walkers and BO's distinct walking gaits (default search, seed
     0); and whether the walkers' stance slide is Coulomb sliding or creep below the cone."""
-    from mjxcpg import fidelity, metrics
-    from mjxcpg.compare import run_outcomes
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.history import History
-    from mjxcpg.robot import load_model
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.model.robot import load_model
+    from mjxcpg.search import counts as metrics
+    from mjxcpg.search.history import History
+    from mjxcpg.study import fidelity
+    from mjxcpg.study.compare import run_outcomes
+    from mjxcpg.walk.space import SearchSpace
 
     run = RUNS / "contact_bo"
     if fresh:
@@ -991,7 +993,7 @@ def stage_contact(fresh: bool) -> None:
 
 def _finished(run: Path, budget: int) -> bool:
     """Whether a search run directory holds `budget` evaluations."""
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     try:
         return History.load(run).n >= budget

@@ -28,8 +28,8 @@ def variants():
     """name -> a function returning the MjModel of that variant."""
     import mujoco
 
-    from mjxcpg import constants as C
-    from mjxcpg.robot import load_model
+    from mjxcpg.model import constants as C
+    from mjxcpg.model.robot import load_model
 
     def opt(**kw):
         def make():
@@ -76,9 +76,9 @@ def measure(make, batch: int, steps: int, repeats: int) -> dict:
     import numpy as np
     from mujoco import mjx
 
-    from mjxcpg import constants as C
-    from mjxcpg.devices import batch_sharding
-    from mjxcpg.rollout import stand_data
+    from mjxcpg.model import constants as C
+    from mjxcpg.runtime.devices import batch_sharding
+    from mjxcpg.walk.rollout import stand_data
 
     m = make()
     mx = mjx.put_model(m)
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=100)
     p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args(argv)
-    from mjxcpg.devices import use_cpu_cores
+    from mjxcpg.runtime.devices import use_cpu_cores
 
     use_cpu_cores()
     from make_docs import machine, save, splice, table

@@ -20,28 +20,35 @@ except metadata.PackageNotFoundError:  # a source tree that was never installed
 _API = {
     "Evaluator": "mjxcpg.evaluator",
     "Results": "mjxcpg.evaluator",
-    "WalkConfig": "mjxcpg.rollout",
-    "SearchSpace": "mjxcpg.space",
-    "History": "mjxcpg.history",
-    "Batch": "mjxcpg.history",
-    "run_search": "mjxcpg.search",
-    "CompareConfig": "mjxcpg.compare",
-    "run_compare": "mjxcpg.compare",
-    "make_evaluator": "mjxcpg.objective",
-    "make_objective": "mjxcpg.objective",
-    "load_model": "mjxcpg.robot",
-    "model_identity": "mjxcpg.robot",
-    "ModelError": "mjxcpg.robot",
+    "WalkConfig": "mjxcpg.walk.rollout",
+    "SearchSpace": "mjxcpg.walk.space",
+    "History": "mjxcpg.search.history",
+    "Batch": "mjxcpg.search.history",
+    "run_search": "mjxcpg.search.loop",
+    "CompareConfig": "mjxcpg.study.compare",
+    "run_compare": "mjxcpg.study.compare",
+    "make_evaluator": "mjxcpg.search.objective",
+    "make_objective": "mjxcpg.search.objective",
+    "load_model": "mjxcpg.model.robot",
+    "model_identity": "mjxcpg.model.robot",
+    "ModelError": "mjxcpg.model.robot",
     "UsageError": "mjxcpg.errors",
     "HistoryError": "mjxcpg.errors",
     "RunError": "mjxcpg.errors",
     "ResumeMismatch": "mjxcpg.errors",
     "RunLocked": "mjxcpg.errors",
-    "STANDARD_LINES": "mjxcpg.metrics",
-    "final_counts": "mjxcpg.metrics",
-    "counts_at_lines": "mjxcpg.metrics",
+    "STANDARD_LINES": "mjxcpg.search.counts",
+    "final_counts": "mjxcpg.search.counts",
+    "counts_at_lines": "mjxcpg.search.counts",
 }
-_MODULES = ("algorithms", "gait", "metrics", "robustness", "table")
+# public module name -> where it lives (`mjxcpg.gait` and the others stay attributes of the package)
+_MODULES = {
+    "algorithms": "mjxcpg.algorithms",
+    "gait": "mjxcpg.walk.gait",
+    "metrics": "mjxcpg.search.counts",
+    "robustness": "mjxcpg.study.robustness",
+    "table": "mjxcpg.export.table",
+}
 
 __all__ = ["__version__", *_API, *_MODULES]
 
@@ -50,7 +57,7 @@ def __getattr__(name: str):
     if name in _API:
         return getattr(importlib.import_module(_API[name]), name)
     if name in _MODULES:
-        return importlib.import_module(f"mjxcpg.{name}")
+        return importlib.import_module(_MODULES[name])
     raise AttributeError(f"module 'mjxcpg' has no attribute {name!r}")
 
 

@@ -16,13 +16,14 @@ import jax
 import mujoco
 import numpy as np
 
-from mjxcpg import backends, rollout
-from mjxcpg import constants as C
+from mjxcpg import backends
 from mjxcpg.backends.base import bucket_size  # noqa: F401  (public: callers and tests use it)
 from mjxcpg.backends.speed import auto_backend
-from mjxcpg.robot import load_model
-from mjxcpg.rollout import WalkResult as Results
-from mjxcpg.space import SearchSpace
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import load_model
+from mjxcpg.walk import rollout
+from mjxcpg.walk.rollout import WalkResult as Results
+from mjxcpg.walk.space import SearchSpace
 
 BACKENDS = tuple(backends.REGISTRY)
 

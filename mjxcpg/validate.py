@@ -87,26 +87,3 @@ def existing_dir(path: str | os.PathLike, what: str = "directory") -> Path:
     if not path.is_dir():
         raise UsageError(f"{what} {path} is a file, not a directory")
     return path
-
-
-def algorithm(name: str, dim: int, options: dict):
-    """The registered algorithm built with its options (a bad option is a UsageError)."""
-    from mjxcpg import algorithms
-
-    try:
-        return algorithms.make(name, dim, **options)
-    except TypeError as err:  # an unknown keyword: name the algorithm and what it was given
-        raise UsageError(f"algorithm {name!r}: {err}; options given: {sorted(options)}") from None
-    except ValueError as err:
-        if isinstance(err, UsageError):
-            raise
-        raise UsageError(str(err)) from None
-
-
-def budget_fits(alg, budget: int) -> None:
-    """A budget at least the first batch the algorithm needs (BO's design, a GA generation)."""
-    if budget < alg.min_budget:
-        raise UsageError(
-            f"budget {budget} is smaller than the first batch {alg.name!r} needs: "
-            f"minimum budget {alg.min_budget}"
-        )

@@ -23,7 +23,7 @@
 # imports JAX or MuJoCo.
 import os
 
-from mjxcpg.devices import use_cpu_cores, use_offscreen_gl
+from mjxcpg.runtime.devices import use_cpu_cores, use_offscreen_gl
 
 use_cpu_cores()
 use_offscreen_gl()
@@ -40,9 +40,10 @@ HORIZON = int(os.environ.get("MJXCPG_NB_HORIZON", "600"))
 import matplotlib.pyplot as plt
 import numpy as np
 
-from mjxcpg import compare, cpg, gait
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.rollout import WalkConfig
+from mjxcpg.study import compare
+from mjxcpg.walk import cpg, gait
+from mjxcpg.walk.rollout import WalkConfig
 
 ev = Evaluator(backend="native", cfg=WalkConfig(horizon=HORIZON))
 cfg = compare.CompareConfig(algos=("random", "ga"), budget=BUDGET, seeds=1, horizon=HORIZON)
@@ -65,7 +66,7 @@ plt.axis("off")
 # The best parameter set of the runs, walked again with its trajectory:
 
 # %%
-from mjxcpg.history import History
+from mjxcpg.search.history import History
 
 runs = [History.load(compare.run_dir(RUN, a, 0)) for a in cfg.algos]
 best_run = max(runs, key=lambda h: h.reward.max())
@@ -75,7 +76,7 @@ print(trace.result)
 print(gait.analyse(ev.model, trace.qpos))
 
 # %%
-from mjxcpg.plots import plot_walk
+from mjxcpg.media.plots import plot_walk
 
 plot_walk(ev.model, trace, RUN / "best_walk.png")
 plt.figure(figsize=(12, 4))
@@ -86,7 +87,7 @@ plt.axis("off")
 # A few frames of the walk (skipped where no OpenGL backend loads):
 
 # %%
-from mjxcpg import render
+from mjxcpg.media import render
 
 try:
     frames = render.frames(ev.model, trace.qpos[:: max(1, len(trace.qpos) // 6)], 200, 160)

@@ -4,8 +4,8 @@ import os
 
 # Two XLA host devices, as the CLI sets up on a 2-core machine, so sharding is exercised.
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
-from mjxcpg import cache  # noqa: E402  (standard library only)
-from mjxcpg.devices import use_offscreen_gl  # noqa: E402  (imports neither JAX nor MuJoCo)
+from mjxcpg.runtime import cache  # noqa: E402  (standard library only)
+from mjxcpg.runtime.devices import use_offscreen_gl  # noqa: E402  (imports neither JAX nor MuJoCo)
 
 # Compiled MJX programs persist between test runs, outside the repository, keyed to this machine.
 cache.configure()
@@ -19,7 +19,7 @@ import pytest  # noqa: E402
 @pytest.fixture(scope="session")
 def model():
     """The NAO MjModel (read-only: tests that change it take a copy)."""
-    from mjxcpg.robot import load_model
+    from mjxcpg.model.robot import load_model
 
     return load_model()
 
@@ -27,7 +27,7 @@ def model():
 @pytest.fixture(scope="session")
 def space():
     """The report's 10-parameter space."""
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     return SearchSpace.default()
 

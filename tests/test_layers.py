@@ -1,4 +1,5 @@
-"""The package's shape: no import cycles, nothing imports the CLI, and a light `import mjxcpg`."""
+"""The package's shape: layers that import only downward, no import cycles, nothing imports the
+CLI, at most eight modules at the top, and a light `import mjxcpg`."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-PACKAGE = Path(__file__).parent.parent / "mjxcpg"
+PACKAGE = Path(__file__).resolve().parent.parent / "mjxcpg"
 
 
 def _module(path: Path) -> str:
@@ -31,6 +32,69 @@ def _graph() -> dict[str, set[str]]:
                 deps |= {a.name for a in node.names if a.name.startswith("mjxcpg")}
         graph[name] = {d for d in deps if d in mods and d != name}
     return graph
+
+
+# The layers, bottom to top: the one place the order is written. A module may import its own
+# layer and the layers below it. The top-level modules are layers of their own: `errors` and
+# `validate` under everything, the `evaluator` above the backends it drives.
+LAYERS = (
+    ("mjxcpg.errors", "mjxcpg.validate"),
+    ("mjxcpg.runtime",),
+    ("mjxcpg.model",),
+    ("mjxcpg.walk",),
+    ("mjxcpg.media",),
+    ("mjxcpg.backends",),
+    ("mjxcpg.evaluator",),
+    ("mjxcpg.algorithms",),
+    ("mjxcpg.search",),
+    ("mjxcpg.study",),
+    ("mjxcpg.export",),
+    ("mjxcpg.report",),
+    ("mjxcpg.cli",),
+)
+
+
+def _floor(module: str) -> int | None:
+    for i, names in enumerate(LAYERS):
+        if any(module == n or module.startswith(n + ".") for n in names):
+            return i
+    return None
+
+
+def test_every_module_belongs_to_a_layer():
+    assert [m for m in _graph() if m != "mjxcpg" and _floor(m) is None] == []
+
+
+def test_layers_import_only_their_own_layer_or_below():
+    upward = []
+    for m, deps in _graph().items():
+        if m == "mjxcpg":  # the lazy public API names every layer on purpose
+            continue
+        for d in sorted(deps):
+            if d == "mjxcpg":  # the package root: its __version__, which imports nothing
+                continue
+            if _floor(d) > _floor(m):
+                upward.append(f"{m} -> {d}")
+    assert upward == []
+
+
+def test_at_most_eight_modules_at_the_top():
+    top = sorted(p.name for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
+    assert len(top) <= 8, top
+
+
+def test_every_layer_says_what_it_may_import():
+    for names in LAYERS:
+        for n in names:
+            path = PACKAGE.parent / n.replace(".", "/")
+            init = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+            doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+            if path.is_dir():
+                assert "may import" in doc.lower(), (
+                    f"{init}: the layer's docstring names what it may import"
+                )
+            else:
+                assert doc, f"{init} has no docstring"
 
 
 def test_no_module_imports_the_cli():

@@ -3,6 +3,8 @@
 Every backend walks a batch of CPG parameter sets with `walk(params) -> WalkResult`, one walk
 with its trajectory with `trace`, and (where it can) walks on per-walk perturbed models with
 `perturbed`. The evaluator looks a backend up here by name; nothing else tests which one it is.
+
+The `backends` layer may import `walk`, `media`, `model` and `runtime`.
 """
 
 from __future__ import annotations

@@ -8,9 +8,9 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from mjxcpg import rollout
-from mjxcpg.cpg import CPGParams
-from mjxcpg.rollout import WalkResult
+from mjxcpg.walk import rollout
+from mjxcpg.walk.cpg import CPGParams
+from mjxcpg.walk.rollout import WalkResult
 
 
 def bucket_size(n: int, buckets: Sequence[int]) -> int:

@@ -25,11 +25,12 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 from mujoco import mjx
 
-from mjxcpg import cpg, distributed, programs, rollout
 from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
-from mjxcpg.cpg import CPGParams
-from mjxcpg.devices import batch_sharding
-from mjxcpg.rollout import WalkResult
+from mjxcpg.runtime import distributed, programs
+from mjxcpg.runtime.devices import batch_sharding
+from mjxcpg.walk import cpg, rollout
+from mjxcpg.walk.cpg import CPGParams
+from mjxcpg.walk.rollout import WalkResult
 
 
 def model_bytes(model: mujoco.MjModel) -> bytes:

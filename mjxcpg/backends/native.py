@@ -12,12 +12,12 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from mjxcpg import constants as C
-from mjxcpg import cpg, gait, reward, rollout
 from mjxcpg.backends.base import CEILING_STEPS, Backend, bucket_size, median_time
-from mjxcpg.cpg import CPGParams
-from mjxcpg.robot import stand_mjdata
-from mjxcpg.rollout import WalkResult
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import stand_mjdata
+from mjxcpg.walk import cpg, gait, reward, rollout
+from mjxcpg.walk.cpg import CPGParams
+from mjxcpg.walk.rollout import WalkResult
 
 # MuJoCo C resets a simulation whose qpos, qvel or qacc turns bad and counts a warning; a rise in
 # these counters (mjtWarning BADQPOS, BADQVEL, BADQACC) is the backend's divergence signal.

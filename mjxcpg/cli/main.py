@@ -19,15 +19,15 @@ import os
 import sys
 from pathlib import Path
 
-from mjxcpg.constants import CPG_STARTS
+from mjxcpg.model.constants import CPG_STARTS
 
 EXIT_OK, EXIT_NOTHING, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "mjxcpg"
 
 
 def _startup(quiet: bool = True) -> None:
-    from mjxcpg import cache
-    from mjxcpg.devices import use_cpu_cores, use_offscreen_gl
+    from mjxcpg.runtime import cache
+    from mjxcpg.runtime.devices import use_cpu_cores, use_offscreen_gl
 
     use_cpu_cores()
     use_offscreen_gl()
@@ -65,7 +65,7 @@ def _positive(text: str) -> int:
 
 
 def _seed(text: str) -> int:
-    from mjxcpg.checks import SEED_MAX
+    from mjxcpg.validate import SEED_MAX
 
     value = _int(text)
     if not 0 <= value <= SEED_MAX:
@@ -117,7 +117,7 @@ def _walk_options(
     p: argparse.ArgumentParser, defaults: bool = True, backend: bool = True, run: bool = False
 ) -> None:
     """--backend, --horizon, --model; `run`: the horizon defaults to a given run's."""
-    from mjxcpg.objective import backend_names, default_walk
+    from mjxcpg.search.objective import backend_names, default_walk
 
     walk = default_walk()
     if backend:
@@ -147,7 +147,7 @@ def _walk_options(
 
 
 def _objective_option(p: argparse.ArgumentParser, default: str | None = "report") -> None:
-    from mjxcpg.objective import OBJECTIVES
+    from mjxcpg.search.objective import OBJECTIVES
 
     p.add_argument(
         "--objective",
@@ -160,7 +160,7 @@ def _objective_option(p: argparse.ArgumentParser, default: str | None = "report"
 
 
 def _objective_name(text: str) -> str:
-    from mjxcpg.objective import OBJECTIVES
+    from mjxcpg.search.objective import OBJECTIVES
 
     if text not in OBJECTIVES:
         raise argparse.ArgumentTypeError(
@@ -170,16 +170,16 @@ def _objective_name(text: str) -> str:
 
 
 def _evaluator(args, space=None):
-    from mjxcpg.objective import make_evaluator
+    from mjxcpg.search.objective import make_evaluator
 
     return make_evaluator(args.backend, args.horizon, args.model, space, args.cpg_start)
 
 
 # ------------------------------------------------------------------ commands
 def cmd_render_model(args) -> int:
-    from mjxcpg.checks import out_file
-    from mjxcpg.render import render_model
-    from mjxcpg.robot import load_model
+    from mjxcpg.media.render import render_model
+    from mjxcpg.model.robot import load_model
+    from mjxcpg.validate import out_file
 
     out = out_file(args.out, "image")
     model = load_model(args.model)
@@ -189,8 +189,8 @@ def cmd_render_model(args) -> int:
 
 def _run_walk(args, h) -> None:
     """Walk a run's sets as it walked them: its model (checked), its horizon unless given."""
-    from mjxcpg.context import check_same_model
-    from mjxcpg.objective import default_walk
+    from mjxcpg.search.context import check_same_model
+    from mjxcpg.search.objective import default_walk
 
     check_same_model(h, args.model)
     walk = h.meta.get("walk") or {}
@@ -203,7 +203,7 @@ def _run_walk(args, h) -> None:
 def _best_of_run(args):
     """The physical parameters of the best evaluation recorded in a search run directory."""
     from mjxcpg.errors import UsageError
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     run = args.best
     h = History.load(run)
@@ -216,11 +216,11 @@ def _best_of_run(args):
 
 
 def cmd_evaluate(args) -> int:
-    from mjxcpg import gait
-    from mjxcpg.checks import out_file
     from mjxcpg.errors import UsageError
-    from mjxcpg.objective import check_model, default_walk
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.search.objective import check_model, default_walk
+    from mjxcpg.validate import out_file
+    from mjxcpg.walk import gait
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     if args.best is not None:
@@ -243,7 +243,7 @@ def cmd_evaluate(args) -> int:
         if args.plot.suffix.lower().lstrip(".") not in kinds:
             raise UsageError(f"--plot {args.plot}: the suffix must be one of .{', .'.join(kinds)}")
     if args.view:
-        from mjxcpg.view import ViewError, check_display, seconds_from_env
+        from mjxcpg.media.view import ViewError, check_display, seconds_from_env
 
         view_seconds = seconds_from_env()
         try:
@@ -271,21 +271,21 @@ def cmd_evaluate(args) -> int:
             f"walking {g['walking']}"
         )
     if args.export:
-        from mjxcpg.export import fall_note, write_naoqi
+        from mjxcpg.export.naoqi import fall_note, write_naoqi
 
         _say(f"wrote {write_naoqi(trace, args.export, space)}")
         if note := fall_note(trace):
             _say(f"note: {note}")
     if args.plot:
-        from mjxcpg.plots import plot_walk
+        from mjxcpg.media.plots import plot_walk
 
         _say(f"wrote {plot_walk(ev.model, trace, args.plot)}")
     if args.render:
-        from mjxcpg.render import render_walk
+        from mjxcpg.media.render import render_walk
 
         _say(f"wrote {render_walk(ev.model, trace.qpos, args.render, trace.control_dt)}")
     if args.view:  # last: it runs until its window is closed (Ctrl-C: exit code 130)
-        from mjxcpg.view import replay
+        from mjxcpg.media.view import replay
 
         def opened() -> None:
             _say("replaying the walk in the viewer at real time; close its window to end")
@@ -295,9 +295,9 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from mjxcpg.checks import new_dir
-    from mjxcpg.objective import check_model
-    from mjxcpg.sweep import report, run_sweep
+    from mjxcpg.search.objective import check_model
+    from mjxcpg.study.sweep import report, run_sweep
+    from mjxcpg.validate import new_dir
 
     new_dir(args.out, "sweep directory")
     check_model(args.model)
@@ -327,7 +327,7 @@ def _options(pairs: list[str] | None) -> dict:
 
 
 def _counts_text(counts: dict) -> str:
-    from mjxcpg.metrics import short_label
+    from mjxcpg.search.counts import short_label
 
     return "  ".join(f"{short_label(line)} {n:4d}" for line, n in counts.items())
 
@@ -341,18 +341,19 @@ def _print_progress(p: dict) -> None:
 
 
 def cmd_search(args) -> int:
-    from mjxcpg.checks import algorithm, budget_fits
-    from mjxcpg.metrics import final_counts
-    from mjxcpg.objective import check_model, make_objective
-    from mjxcpg.search import check_out_dir, run_search
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.algorithms import budget_fits
+    from mjxcpg.algorithms import build as algorithm
+    from mjxcpg.search.counts import final_counts
+    from mjxcpg.search.loop import check_out_dir, run_search
+    from mjxcpg.search.objective import check_model, make_objective
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     algo = algorithm(args.algo, space.dim, _options(args.option))
     budget_fits(algo, args.budget)
     check_out_dir(args.out, args.resume)
     if args.resume and (args.out / "meta.json").exists():
-        from mjxcpg.history import History
+        from mjxcpg.search.history import History
 
         History.load(args.out)  # a damaged or edited run is refused before the model loads
     check_model(args.model)
@@ -370,8 +371,8 @@ def cmd_search(args) -> int:
     except KeyboardInterrupt:
         _say(f"interrupted: every finished batch is in {args.out}; rerun with --resume")
         return EXIT_INTERRUPTED
-    from mjxcpg.compare import run_outcomes
-    from mjxcpg.metrics import STANDARD_LINES, WALKING
+    from mjxcpg.search.counts import STANDARD_LINES, WALKING
+    from mjxcpg.study.compare import run_outcomes
 
     counts = final_counts(run_outcomes(history), (*STANDARD_LINES, WALKING))
     print(
@@ -382,7 +383,7 @@ def cmd_search(args) -> int:
 
 
 def _print_shown(shown) -> None:
-    from mjxcpg.compare import format_extras, format_table, format_tests
+    from mjxcpg.study.compare import format_extras, format_table, format_tests
 
     for d in shown.damaged:
         _say(f"left out damaged run {d}")
@@ -401,7 +402,7 @@ def _print_shown(shown) -> None:
 
 
 def cmd_compare(args) -> int:
-    from mjxcpg.compare import CompareConfig, Shard, check, run_compare
+    from mjxcpg.study.compare import CompareConfig, Shard, check, run_compare
 
     shard = Shard.parse(args.shard) if args.shard is not None else Shard()
 
@@ -436,18 +437,18 @@ def cmd_compare(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from mjxcpg.compare import show
+    from mjxcpg.study.compare import show
 
     _print_shown(show(args.dir, skip_damaged=args.skip_damaged, out=args.out))
     return EXIT_OK
 
 
 def cmd_robustness(args) -> int:
-    from mjxcpg.checks import existing_dir, out_file
-    from mjxcpg.context import walk_context
-    from mjxcpg.history import History
-    from mjxcpg.objective import check_model, make_evaluator
-    from mjxcpg.robustness import recheck
+    from mjxcpg.search.context import walk_context
+    from mjxcpg.search.history import History
+    from mjxcpg.search.objective import check_model, make_evaluator
+    from mjxcpg.study.robustness import recheck
+    from mjxcpg.validate import existing_dir, out_file
 
     existing_dir(args.run, "run directory")
     h = History.load(args.run)
@@ -477,10 +478,10 @@ def cmd_robustness(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from mjxcpg.bench import run_bench
-    from mjxcpg.checks import out_file
     from mjxcpg.errors import UsageError
-    from mjxcpg.objective import backend_names
+    from mjxcpg.search.objective import backend_names
+    from mjxcpg.study.bench import run_bench
+    from mjxcpg.validate import out_file
 
     registered = backend_names()[1:]
     bad = [b for b in args.backends if b not in registered]
@@ -488,13 +489,13 @@ def cmd_bench(args) -> int:
         raise UsageError(f"--backends: unknown backend(s) {bad}; choose among {registered}")
     out = Path(args.out)
     if not out.parent.exists():  # bench makes its directory (runs/ on a fresh clone)
-        from mjxcpg.checks import new_dir
+        from mjxcpg.validate import new_dir
 
         new_dir(out.parent, "--out directory")
     else:
         out_file(out, "--out file")
-    from mjxcpg import bench
-    from mjxcpg.objective import check_model
+    from mjxcpg.search.objective import check_model
+    from mjxcpg.study import bench
 
     for m in args.model or []:
         check_model(m)
@@ -512,7 +513,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from mjxcpg import studies, table
+    from mjxcpg.export import optuna as studies
+    from mjxcpg.export import table
 
     out = table.check_out(args.out)
     if studies.is_storage(out):  # Optuna storage: one study per run, for optuna-dashboard
@@ -530,7 +532,7 @@ def cmd_table(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from mjxcpg.report import make_report
+    from mjxcpg.report.page import make_report
 
     made = make_report(
         args.dir,
@@ -559,8 +561,8 @@ def cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for the tests)."""
     from mjxcpg.algorithms import ALGORITHMS
-    from mjxcpg.compare import CompareConfig
-    from mjxcpg.objective import backend_names
+    from mjxcpg.search.objective import backend_names
+    from mjxcpg.study.compare import CompareConfig
 
     algos = ", ".join(ALGORITHMS)
     report = CompareConfig.__dataclass_fields__  # the report's defaults: budget, seeds
@@ -713,8 +715,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _handled() -> tuple[type[BaseException], ...]:
     """The errors `main` reports in one line: the package's own, and the OS's (a path)."""
-    from mjxcpg.render import RenderError
-    from mjxcpg.robot import ModelError
+    from mjxcpg.media.render import RenderError
+    from mjxcpg.model.robot import ModelError
 
     return (ValueError, ModelError, RenderError, OSError)
 

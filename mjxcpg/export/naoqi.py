@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg import constants as C
-from mjxcpg.cpg import CPG_JOINTS
+from mjxcpg.model import constants as C
+from mjxcpg.walk.cpg import CPG_JOINTS
 
 
 class LimitError(ValueError):

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import RunError, UsageError
-from mjxcpg.history import fsync_dir
+from mjxcpg.search.history import fsync_dir
 
 # Optuna's RDB storage on SQLite, and its journal file.
 SQLITE_FORMATS = (".db", ".sqlite")
@@ -158,7 +158,7 @@ def distributions(history) -> dict:
     """One FloatDistribution per searched parameter, over the run's search range."""
     from optuna.distributions import FloatDistribution
 
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     try:
         space = SearchSpace.from_config(history.meta["space"])
@@ -270,7 +270,7 @@ def _insert(storage, name: str, trials) -> bool:
 
 def _from_unit(history, U) -> np.ndarray:
     """Physical parameters of a run that recorded only its cube points."""
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     try:
         space = SearchSpace.from_config(history.meta["space"])

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg import studies
 from mjxcpg.errors import UsageError
-from mjxcpg.gait import GAIT_FIELDS
+from mjxcpg.export import optuna as studies
+from mjxcpg.walk.gait import GAIT_FIELDS
 
 # the report's outcome (under --objective walk, `reward` is the objective and `report_reward` the
 # report's), then the gait measured in the walk: `walking` and `slip` (the larger foot's slip
@@ -45,7 +45,7 @@ PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
 
 def _param_names(meta: dict, d: int) -> list[str]:
     """The run's parameter names in its space's order (meta.json's keys are sorted)."""
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     try:
         names = list(SearchSpace.from_config(meta["space"]).names)
@@ -78,8 +78,8 @@ def run_columns(history) -> dict[str, np.ndarray]:
 def load_runs(path: str | os.PathLike) -> list:
     """The Histories of a run directory or of every run of a comparison directory, each with at
     least one evaluation, in the comparison's order (algorithm by algorithm, seed by seed)."""
-    from mjxcpg import compare
-    from mjxcpg.history import META_FILE, History
+    from mjxcpg.search.history import META_FILE, History
+    from mjxcpg.study import compare
 
     path = Path(path)
     if (path / META_FILE).exists():
@@ -113,7 +113,7 @@ def collect(path: str | os.PathLike) -> dict[str, np.ndarray]:
 def check_out(out: str | os.PathLike) -> Path:
     """An output file ending in one of FORMATS: Parquet only where pandas and pyarrow import,
     Optuna storage only where optuna does."""
-    from mjxcpg.checks import out_file
+    from mjxcpg.validate import out_file
 
     out = out_file(out, "table")
     suffix = out.suffix.lower()

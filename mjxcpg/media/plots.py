@@ -7,10 +7,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjxcpg import constants as C
-from mjxcpg.cpg import CPG_JOINTS
-from mjxcpg.reward import feet_midpoint
-from mjxcpg.robot import joint_qpos_adr
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import joint_qpos_adr
+from mjxcpg.walk.cpg import CPG_JOINTS
+from mjxcpg.walk.reward import feet_midpoint
 
 
 def feet_path(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjxcpg import constants as C
+from mjxcpg.model import constants as C
 
 
 class RenderError(RuntimeError):
@@ -45,7 +45,7 @@ def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer
 
 def check_available(model: mujoco.MjModel | None = None) -> None:
     """Raise RenderError unless an offscreen frame can be made."""
-    from mjxcpg.robot import load_model
+    from mjxcpg.model.robot import load_model
 
     r = _renderer(model or load_model(), 32, 32)
     r.close()
@@ -129,7 +129,7 @@ def render_walk(
 
 def render_model(path: str | Path, model: mujoco.MjModel | None = None, size=(640, 480)) -> Path:
     """A still of the model in its stand pose."""
-    from mjxcpg.robot import load_model, stand_qpos
+    from mjxcpg.model.robot import load_model, stand_qpos
 
     model = model or load_model()
     (img,) = frames(model, stand_qpos(model)[None], width=size[0], height=size[1])

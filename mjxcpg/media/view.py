@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjxcpg.render import RenderError
+from mjxcpg.media.render import RenderError
 
 SECONDS_ENV = "MJXCPG_VIEW_SECONDS"
 

@@ -11,7 +11,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "nao"
+# The NAO models: inside the package in a built wheel (`mjxcpg/model/assets/nao`, put there by the
+# build from the repository's one copy), in the repository's top-level `assets/` otherwise.
+_PACKAGED_ASSETS = Path(__file__).resolve().parent / "assets" / "nao"
+_SOURCE_ASSETS = Path(__file__).resolve().parents[2] / "assets" / "nao"
+ASSET_DIR = _PACKAGED_ASSETS if _PACKAGED_ASSETS.is_dir() else _SOURCE_ASSETS
 # The default model: NAO with the ten joints no CPG output moves welded at the stand pose.
 MODEL_XML = ASSET_DIR / "nao.xml"
 # The models of earlier versions, kept loadable (`--model`): 0.2 with all 24 hinges, and 0.1.

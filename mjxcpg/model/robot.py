@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjxcpg import constants as C
+from mjxcpg.model import constants as C
 
 
 class ModelError(RuntimeError):

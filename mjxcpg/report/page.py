@@ -55,7 +55,7 @@ def check_out(path: str | os.PathLike) -> Path:
     Writability is tried for real (a temporary file made and removed), since permission bits
     do not bind every user.
     """
-    from mjxcpg.checks import out_file
+    from mjxcpg.validate import out_file
 
     path = out_file(path, "report")
     if path.suffix.lower() not in SUFFIXES:
@@ -86,8 +86,8 @@ class Source:
 
 def load(dirs: Sequence[str | os.PathLike], skip_damaged: bool = False) -> Source:
     """Read a comparison from its directories (shards merged by `compare.show`) or one run."""
-    from mjxcpg.compare import CONFIG_FILE
-    from mjxcpg.history import META_FILE
+    from mjxcpg.search.history import META_FILE
+    from mjxcpg.study.compare import CONFIG_FILE
 
     dirs = [Path(d) for d in dirs]
     if not dirs:
@@ -111,8 +111,8 @@ def load(dirs: Sequence[str | os.PathLike], skip_damaged: bool = False) -> Sourc
 
 
 def _load_comparison(dirs: list[Path], skip_damaged: bool) -> Source:
-    from mjxcpg.compare import all_runs, run_dir, show
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
+    from mjxcpg.study.compare import all_runs, run_dir, show
 
     with tempfile.TemporaryDirectory() as tmp:  # show's files go here; the page holds them
         shown = show(dirs, skip_damaged=skip_damaged, out=Path(tmp))
@@ -141,8 +141,15 @@ def _load_comparison(dirs: list[Path], skip_damaged: bool) -> Source:
 
 
 def _load_run(path: Path) -> Source:
-    from mjxcpg.compare import CompareConfig, Shown, count_table, plot, run_extras, run_outcomes
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
+    from mjxcpg.study.compare import (
+        CompareConfig,
+        Shown,
+        count_table,
+        plot,
+        run_extras,
+        run_outcomes,
+    )
 
     h = History.load(path)
     if h.n == 0:
@@ -200,7 +207,7 @@ class Gait:
 
 
 def _space(meta: dict):
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     try:
         return SearchSpace.from_config(meta["space"])
@@ -217,8 +224,8 @@ def best_gaits(runs: Sequence, n: int = GAITS) -> list[Gait]:
     """An algorithm's best `n` sets across its runs (seeds): walking sets first (the walking
     line, best reward first), then, where fewer walk, the best of the rest; each farther than
     `metrics.DISTINCT_RADIUS` in the unit cube from every set chosen before it."""
-    from mjxcpg.compare import run_outcomes
-    from mjxcpg.metrics import DISTINCT_RADIUS, WALKING_REWARD
+    from mjxcpg.search.counts import DISTINCT_RADIUS, WALKING_REWARD
+    from mjxcpg.study.compare import run_outcomes
 
     pool = []  # (history, arrays, outcomes) per run that holds evaluations
     for h in runs:
@@ -308,8 +315,8 @@ def animate(
 
     The frames of every gait are rendered in one `render.frames` call (one GL context).
     """
-    from mjxcpg import render
-    from mjxcpg.objective import make_evaluator
+    from mjxcpg.media import render
+    from mjxcpg.search.objective import make_evaluator
 
     if not gaits:
         return None
@@ -401,8 +408,8 @@ def _table(
 
 
 def _label(line) -> str:
-    from mjxcpg.compare import TESTED_EXTRAS
-    from mjxcpg.metrics import line_label
+    from mjxcpg.search.counts import line_label
+    from mjxcpg.study.compare import TESTED_EXTRAS
 
     if line in TESTED_EXTRAS:
         return TESTED_EXTRAS[line]
@@ -462,7 +469,7 @@ def _counts_html(shown) -> str:
 
 
 def _extras_html(shown) -> str:
-    from mjxcpg.metrics import DISTINCT_RADIUS, REPEAT_TOL
+    from mjxcpg.search.counts import DISTINCT_RADIUS, REPEAT_TOL
 
     extras = shown.extras
     if not extras:
@@ -541,7 +548,7 @@ def _tests_html(shown) -> str:
             body.append([a, *cells])
         out.append(f"<h3>{_e(_label(line))}</h3>")
         out.append(_table(["row > column", *names], body, [False, *([True] * len(names))]))
-    from mjxcpg.compare import CLAIMS
+    from mjxcpg.study.compare import CLAIMS
 
     claims = []
     for what, a, b in CLAIMS:
@@ -579,8 +586,8 @@ def _cell(v) -> str:
 
 
 def _settings_html(src: Source, model_path, cpu: str) -> str:
-    from mjxcpg.context import KEYS
-    from mjxcpg.metrics import WALKING_REWARD
+    from mjxcpg.search.context import KEYS
+    from mjxcpg.search.counts import WALKING_REWARD
 
     shown = src.shown
     out = []
@@ -657,7 +664,7 @@ def _settings_html(src: Source, model_path, cpu: str) -> str:
 
 
 def _version() -> str:
-    from mjxcpg.context import package_version
+    from mjxcpg.search.context import package_version
 
     return package_version()
 
@@ -684,7 +691,7 @@ def _f(fmt: str, v) -> str:
 def _gait_card(
     g: Gait, rank: int, notice: str | None, horizon: int, control_dt: float, flags: str
 ) -> str:
-    from mjxcpg.gait import GAIT_FIELDS
+    from mjxcpg.walk.gait import GAIT_FIELDS
 
     rec = g.record
     walks = bool(rec.get("walking", False))
@@ -755,7 +762,7 @@ def _gait_card(
 def _gaits_html(
     src: Source, gaits: dict[str, list[Gait]], notice: str | None, n: int, model_path
 ) -> str:
-    from mjxcpg.metrics import DISTINCT_RADIUS
+    from mjxcpg.search.counts import DISTINCT_RADIUS
 
     cfg = src.shown.cfg
     horizon = cfg.horizon
@@ -803,7 +810,7 @@ def page(
     seconds: float | None = None,
 ) -> str:
     """The whole HTML page as text."""
-    from mjxcpg.compare import format_extras, format_table, format_tests
+    from mjxcpg.study.compare import format_extras, format_table, format_tests
 
     shown, cfg = src.shown, src.shown.cfg
     if src.single:
@@ -910,9 +917,9 @@ def make_report(
     """Check everything, read the comparison or run, re-walk and render its best gaits, and
     write the page. Bad input raises (UsageError, RunError, HistoryError, ModelError) before
     anything is written."""
-    from mjxcpg.bench import cpu_name
-    from mjxcpg.checks import positive_int
-    from mjxcpg.context import check_same_model
+    from mjxcpg.search.context import check_same_model
+    from mjxcpg.study.bench import cpu_name
+    from mjxcpg.validate import positive_int
 
     t0 = time.perf_counter()
     positive_int("--gaits", gaits)
@@ -921,7 +928,7 @@ def make_report(
     cfg = src.shown.cfg
     model_path = model if model is not None else cfg.model
     if animations:
-        from mjxcpg.objective import check_model
+        from mjxcpg.search.objective import check_model
 
         check_model(model_path)
         for runs in src.runs.values():

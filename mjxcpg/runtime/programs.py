@@ -43,7 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import export
 
-from mjxcpg import cache as jax_cache
+from mjxcpg.runtime import cache as jax_cache
 
 SUFFIX = ".jaxexport"
 _VERSIONED = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flatbuffers")
@@ -60,7 +60,7 @@ def program_dir() -> Path | None:
     return jax_cache.CACHE_ROOT.parent / "programs" / jax_cache.machine_key()
 
 
-PACKAGE_ROOT = Path(__file__).resolve().parent
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
 
 def _module_file(name: str) -> Path | None:

@@ -33,8 +33,8 @@ def package_version() -> str:
 def walk_context(evaluator) -> dict[str, Any]:
     """The evaluator's part: walk config, resolved backend, search space, model file and hash,
     and the walking definition its walks' `walking` verdicts follow."""
-    from mjxcpg import gait
-    from mjxcpg.robot import model_identity
+    from mjxcpg.model.robot import model_identity
+    from mjxcpg.walk import gait
 
     return {
         "gait": gait.definition(),
@@ -73,7 +73,7 @@ def differences(saved: dict[str, Any], given: dict[str, Any]) -> list[str]:
 def check_same_model(history, model_path) -> None:
     """Refuse to re-walk a run's sets on another model than the one it recorded (RunError)."""
     from mjxcpg.errors import RunError
-    from mjxcpg.robot import model_identity
+    from mjxcpg.model.robot import model_identity
 
     saved = history.meta.get("model")
     if not isinstance(saved, dict) or "sha256" not in saved:

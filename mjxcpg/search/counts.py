@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjxcpg.reward import STANDARD_LINES
+from mjxcpg.walk.reward import STANDARD_LINES
 
 __all__ = [
     "LINE_LABELS",

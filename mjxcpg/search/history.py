@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from mjxcpg.errors import HistoryError
-from mjxcpg.lock import LOCK_FILE
+from mjxcpg.runtime.lock import LOCK_FILE
 
 # 2: batch checksums and the run's context in meta.json (format 1 had neither).
 FORMAT = "mjxcpg-history/2"

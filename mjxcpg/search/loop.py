@@ -46,13 +46,13 @@ from typing import Any
 import jax
 import numpy as np
 
-from mjxcpg import checks
-from mjxcpg import context as ctx
+from mjxcpg import validate as checks
 from mjxcpg.algorithms.base import Algorithm
 from mjxcpg.errors import ResumeMismatch, RunError, UsageError
-from mjxcpg.history import FORMAT, META_FILE, NONFINITE_REWARD, Batch, History, told_rewards
-from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import STANDARD_LINES, WALKING, final_counts, outcomes
+from mjxcpg.runtime.lock import LOCK_FILE, DirLock
+from mjxcpg.search import context as ctx
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, final_counts, outcomes
+from mjxcpg.search.history import FORMAT, META_FILE, NONFINITE_REWARD, Batch, History, told_rewards
 
 __all__ = ["NONFINITE_REWARD", "ResumeMismatch", "run_search", "sanitise_rewards"]
 

@@ -25,14 +25,14 @@ def backend_names() -> tuple[str, ...]:
 
 def default_walk():
     """The default walk settings (`rollout.WalkConfig()`): horizon, control period, blend."""
-    from mjxcpg.rollout import WalkConfig
+    from mjxcpg.walk.rollout import WalkConfig
 
     return WalkConfig()
 
 
 def walk_config(horizon: int | None = None, cpg_start: str | None = None):
     """The walk settings: `horizon` control steps, the CPG's start (default: WalkConfig's)."""
-    from mjxcpg.rollout import WalkConfig
+    from mjxcpg.walk.rollout import WalkConfig
 
     given = {"horizon": horizon, "cpg_start": cpg_start}
     try:
@@ -43,8 +43,8 @@ def walk_config(horizon: int | None = None, cpg_start: str | None = None):
 
 def check_model(model_path: str | os.PathLike | None) -> dict[str, str]:
     """Load the model file once (raising robot.ModelError if it is no NAO); its identity."""
-    from mjxcpg import constants
-    from mjxcpg.robot import ModelError, load_model, model_identity
+    from mjxcpg.model import constants
+    from mjxcpg.model.robot import ModelError, load_model, model_identity
 
     try:
         load_model(model_path)
@@ -69,7 +69,7 @@ def make_evaluator(
 ):
     """The evaluator for a command's walk settings; bad settings raise before any walk."""
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     if backend not in backend_names():
         raise UsageError(f"unknown backend {backend!r}; choose one of {backend_names()}")

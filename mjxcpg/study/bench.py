@@ -108,8 +108,8 @@ LONG_REPEATS = 3
 def bench_model(model_path, sizes, backends, repeats, workloads, need_states) -> list[dict]:
     """Rows of one model: each backend's compile, bare-step ceilings and rollout rates."""
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.robot import load_model
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.model.robot import load_model
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     model = load_model(model_path)
@@ -178,7 +178,7 @@ def run_bench(args) -> int:
 
     from mjxcpg.backends.speed import record_rates
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.walk.space import SearchSpace
 
     t_start = time.perf_counter()
     sizes = [int(s) for s in args.sizes.split(",")]

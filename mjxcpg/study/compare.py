@@ -41,8 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
-from mjxcpg.lock import LOCK_FILE, DirLock
-from mjxcpg.metrics import (
+from mjxcpg.runtime.lock import LOCK_FILE, DirLock
+from mjxcpg.search.counts import (
     STANDARD_LINES,
     WALKING,
     counts_at_lines,
@@ -73,8 +73,8 @@ class CompareConfig:
 
     def __post_init__(self):
         from mjxcpg.algorithms import ALGORITHMS
-        from mjxcpg.checks import positive_int
-        from mjxcpg.objective import backend_names, default_walk
+        from mjxcpg.search.objective import backend_names, default_walk
+        from mjxcpg.validate import positive_int
 
         if isinstance(self.algos, str):
             self.algos = tuple(a for a in self.algos.split(",") if a)
@@ -96,7 +96,7 @@ class CompareConfig:
             positive_int(name, getattr(self, name))
         if self.seeds - 1 > 2**32 - 1:
             raise UsageError(f"seeds must be at most {2**32}, got {self.seeds}")
-        from mjxcpg.objective import check_objective
+        from mjxcpg.search.objective import check_objective
 
         check_objective(self.objective)
         if self.backend not in backend_names():
@@ -104,7 +104,7 @@ class CompareConfig:
         if self.model is not None:
             self.model = str(self.model)
         if self.cpg_start is not None:
-            from mjxcpg.cpg import CPG_STARTS
+            from mjxcpg.walk.cpg import CPG_STARTS
 
             if self.cpg_start not in CPG_STARTS:
                 raise UsageError(
@@ -257,10 +257,12 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False, shard: Shard | No
     own runs must be new unless `resume`. Returns the built algorithms by name (dimension of
     the default space).
     """
-    from mjxcpg.checks import algorithm, budget_fits, new_dir
-    from mjxcpg.history import History
-    from mjxcpg.objective import check_model
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.algorithms import budget_fits
+    from mjxcpg.algorithms import build as algorithm
+    from mjxcpg.search.history import History
+    from mjxcpg.search.objective import check_model
+    from mjxcpg.validate import new_dir
+    from mjxcpg.walk.space import SearchSpace
 
     shard = shard or Shard()
     dim = SearchSpace.default().dim
@@ -329,7 +331,7 @@ def _extra_values(extras: dict, key: str) -> dict[str, list[float]]:
 
 def extra_tests(extras: dict, cfg: CompareConfig) -> list[dict]:
     """Rank tests of the per-run measures in TESTED_EXTRAS, as `rank_tests` does for lines."""
-    from mjxcpg.stats import pairwise
+    from mjxcpg.study.stats import pairwise
 
     rows = []
     for key in TESTED_EXTRAS:
@@ -355,8 +357,8 @@ def extras_rows(extras: dict, cfg: CompareConfig) -> list[dict]:
 def format_extras(extras: dict, cfg: CompareConfig) -> str:
     """Distinct walking gaits, those that transfer, and repeated evaluations per algorithm:
     median [IQR] over seeds, and what the transfer checks cost."""
-    from mjxcpg import transfer
-    from mjxcpg.metrics import DISTINCT_RADIUS, REPEAT_TOL
+    from mjxcpg.search.counts import DISTINCT_RADIUS, REPEAT_TOL
+    from mjxcpg.study import transfer
 
     if not extras:
         return ""
@@ -423,8 +425,8 @@ def run_compare(
     so shards sharing a directory run side by side.
     """
     from mjxcpg import algorithms
-    from mjxcpg.objective import make_evaluator, make_objective
-    from mjxcpg.search import run_search
+    from mjxcpg.search.loop import run_search
+    from mjxcpg.search.objective import make_evaluator, make_objective
 
     shard = shard or Shard()
     out = Path(out)
@@ -523,7 +525,7 @@ class _Progress:
 
 
 def _load_run(path: Path, algo: str, seed: int):
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     h = History.load(path)
     if (h.meta.get("algorithm"), h.meta.get("seed")) != (algo, seed):
@@ -586,8 +588,8 @@ def run_extras(history, budget: int, path: Path | None = None) -> dict:
     (`metrics.distinct` of the walking sets >= 0.07), repeats (`metrics.repeats`) and, where
     the run directory `path` holds its transfer check for these evaluations (`transfer.py`),
     how many of the gaits checked transfer (else None)."""
-    from mjxcpg import transfer
-    from mjxcpg.metrics import WALKING_REWARD, distinct, repeats
+    from mjxcpg.search.counts import WALKING_REWARD, distinct, repeats
+    from mjxcpg.study import transfer
 
     u = history["U"][:budget]
     rec = run_outcomes(history)[:budget]
@@ -623,8 +625,8 @@ def native_evaluator(evaluator):
 
 def _check_transfers(path: Path, algo: str, seed: int, budget: int, evaluator, say) -> None:
     """The run's transfer check (`transfer.ensure`), its outcome and cost on stderr."""
-    from mjxcpg import transfer
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
+    from mjxcpg.study import transfer
 
     h = History.load(path)
     if h.n < budget:
@@ -662,7 +664,7 @@ def _counts_at(rewards: dict[str, list[np.ndarray]], cp: int, line: float):
 
 def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
     """Rows of counts at each checkpoint and line, per algorithm, summarised over seeds."""
-    from mjxcpg.stats import summary
+    from mjxcpg.study.stats import summary
 
     rows = []
     for cp in cfg.checkpoints:
@@ -688,7 +690,7 @@ def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list
 
     Only algorithms with at least two finished seeds are tested (one seed is no sample).
     """
-    from mjxcpg.stats import pairwise
+    from mjxcpg.study.stats import pairwise
 
     rows = []
     for line in all_lines(cfg):

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjxcpg import constants as C
-from mjxcpg.robot import stand_mjdata
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import stand_mjdata
 
 # A sole counts as loaded above this normal force: a tenth of NAO's weight (5.3 kg * 9.81 m/s2).
 LOADED_FZ = 5.2
@@ -215,8 +215,8 @@ def contact_stats(m: mujoco.MjModel, targets: np.ndarray, cfg=None) -> ContactSt
     as the native backend does (same start, same control, same substeps), so it is the same walk.
     `cfg` is the walk's `rollout.WalkConfig` (default: the default walk), for its control period.
     """
-    from mjxcpg import cpg, rollout
-    from mjxcpg.robot import actuator_ids
+    from mjxcpg.model.robot import actuator_ids
+    from mjxcpg.walk import cpg, rollout
 
     cfg = cfg or rollout.WalkConfig()
     act = actuator_ids(m, cpg.CPG_JOINTS)

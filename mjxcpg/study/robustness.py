@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mjxcpg.metrics import STANDARD_LINES, WALKING, WALKING_REWARD
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, WALKING_REWARD
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg import gait
-from mjxcpg.context import walk_context
-from mjxcpg.metrics import STANDARD_LINES, WALKING, WALKING_REWARD
+from mjxcpg.search.context import walk_context
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, WALKING_REWARD
+from mjxcpg.walk import gait
 
 
 def summarise(rewards: np.ndarray, fell: np.ndarray, walking: np.ndarray | None = None) -> dict:
@@ -57,9 +57,9 @@ def run_sweep(
     Checks (n, seed, out) come before any walk; the caller builds the evaluator (the model is
     checked there).
     """
-    from mjxcpg.checks import new_dir, positive_int
-    from mjxcpg.checks import seed as check_seed
-    from mjxcpg.objective import check_objective, walk_reward
+    from mjxcpg.search.objective import check_objective, walk_reward
+    from mjxcpg.validate import new_dir, positive_int
+    from mjxcpg.validate import seed as check_seed
 
     check_objective(objective)
     positive_int("-n", n)
@@ -100,7 +100,7 @@ def run_sweep(
             "params": dict(zip(ev.space.names, map(float, x[best["index"]]), strict=True)),
         }
         if render_best:
-            from mjxcpg.render import RenderError, render_walk
+            from mjxcpg.media.render import RenderError, render_walk
 
             try:
                 tr = ev.trace(x[best["index"]])

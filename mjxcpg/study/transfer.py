@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg.history import atomic_write
-from mjxcpg.metrics import WALKING_REWARD, distinct_indices, outcomes
+from mjxcpg.search.counts import WALKING_REWARD, distinct_indices, outcomes
+from mjxcpg.search.history import atomic_write
 
 TRANSFER_SHARE = 0.8  # of the panel a set must walk on
 MAX_SETS = 50  # distinct walking gaits checked per run at most (the best ones)

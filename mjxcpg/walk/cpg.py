@@ -22,7 +22,7 @@ import numpy as np
 from flax import struct
 from jax.typing import ArrayLike
 
-from mjxcpg.constants import CPG_STARTS, DRIVEN_JOINTS
+from mjxcpg.model.constants import CPG_STARTS, DRIVEN_JOINTS
 
 # Oscillator constants from Cristiano et al., as the report uses them (docs/design.md, "The
 # controller").

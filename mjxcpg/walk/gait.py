@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from flax import struct
 
-from mjxcpg import constants as C
+from mjxcpg.model import constants as C
 
 # A sole corner 3 mm above the floor is clear of it: a loaded sole sinks ≈1-2 mm into MuJoCo's
 # soft contact, and the CPG gaits that step lift their feet 1-2 cm at most.

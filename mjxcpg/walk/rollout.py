@@ -28,9 +28,9 @@ import numpy as np
 from flax import struct
 from mujoco import mjx
 
-from mjxcpg import constants as C
-from mjxcpg import cpg, gait, reward
-from mjxcpg.robot import RobotIndex, stand_ctrl, stand_mjdata, stand_qpos
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import RobotIndex, stand_ctrl, stand_mjdata, stand_qpos
+from mjxcpg.walk import cpg, gait, reward
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from mjxcpg.cpg import DEFAULT_KF, N_BIAS, N_GAIN, CPGParams
+from mjxcpg.walk.cpg import DEFAULT_KF, N_BIAS, N_GAIN, CPGParams
 
 # Hip-pitch feedback gain k (report eq. 5). Measured on this model, 2000 uniform random sets of
 # the default space each (native backend, seed 5): k = 0 gave 7 sets at reward >= 0.1,

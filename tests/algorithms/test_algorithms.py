@@ -10,9 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxcpg.algorithms import ALGORITHMS, BO, gp, make, maximise, peers, reflect
-from mjxcpg.algorithms import bo as bo_module
-from mjxcpg.search import run_search
+from mjxcpg.algorithms import ALGORITHMS, BO, make, peers, reflect
+from mjxcpg.algorithms.bo import algorithm as bo_module
+from mjxcpg.algorithms.bo import gp, maximise
+from mjxcpg.search.loop import run_search
 
 D = 10
 # Tiny settings so BO runs in seconds; every BO test shares them (and so its compilations).

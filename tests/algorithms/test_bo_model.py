@@ -9,8 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxcpg.algorithms import gp, make, maximise
-from mjxcpg.algorithms.acquisition import score
+from mjxcpg.algorithms import make
+from mjxcpg.algorithms.bo import gp, maximise
+from mjxcpg.algorithms.bo.acquisition import score
 
 D = 10
 

@@ -12,8 +12,8 @@ from test_search import Killer  # the search tests' kill-at-call-n objective
 
 from mjxcpg.algorithms import ALGORITHMS, make, peers
 from mjxcpg.errors import UsageError
-from mjxcpg.history import History
-from mjxcpg.search import run_search
+from mjxcpg.search.history import History
+from mjxcpg.search.loop import run_search
 
 D = 10
 # name: (options, a budget whose last batch is cut, the batches recorded before the kill)
@@ -222,7 +222,7 @@ def test_the_cma_population_defaults_to_cma_es_own_and_is_recorded():
 
 
 def test_the_cli_reports_a_missing_extra_in_one_line(monkeypatch, capsys, tmp_path):
-    from mjxcpg.cli import main
+    from mjxcpg.cli.main import main
 
     hide(monkeypatch, "optuna")
     argv = ["search", "--algo", "optuna-tpe", "--budget", "10", "--seed", "0"]

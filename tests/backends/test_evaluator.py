@@ -8,12 +8,12 @@ import jax
 import numpy as np
 import pytest
 
-from mjxcpg import reward
 from mjxcpg.backends.native import OPEN_LOOP_BLOCK
 from mjxcpg.evaluator import Evaluator, bucket_size
-from mjxcpg.robot import load_model
-from mjxcpg.rollout import WalkConfig
-from mjxcpg.space import SearchSpace
+from mjxcpg.model.robot import load_model
+from mjxcpg.walk import reward
+from mjxcpg.walk.rollout import WalkConfig
+from mjxcpg.walk.space import SearchSpace
 
 SHORT = WalkConfig(horizon=60, ramp_steps=20)
 BUCKETS = (4, 16)  # small buckets keep compiles cheap; multiples of the 2 test devices
@@ -266,7 +266,7 @@ def test_native_open_loop_blocks_equal_targets_per_control_step(space):
 def test_native_hip_feedback_walks_step_by_step(space):
     """A row with hip feedback (k != 0) needs the measured angles each control step; the
     backend takes the per-step path for the whole batch, so the k = 0 rows walk as before."""
-    from mjxcpg import cpg
+    from mjxcpg.walk import cpg
 
     x = space.sample(np.random.default_rng(4), 3)
     ev = Evaluator(space=space, backend="native", cfg=SHORT)

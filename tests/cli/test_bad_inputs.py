@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjxcpg import constants
-from mjxcpg.cli import main
+from mjxcpg.cli.main import main
+from mjxcpg.model import constants
 
 WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
 FAST = ["--backend", "native", "--horizon", "5"]
@@ -304,7 +304,7 @@ def test_parquet_without_pandas_names_the_extra(root, capsys):
 
 
 def test_a_second_writer_is_refused_naming_the_holder(root, capsys):
-    from mjxcpg.lock import DirLock
+    from mjxcpg.runtime.lock import DirLock
 
     out = root / "locked"
     argv = ["search", *RUN, "--out", str(out), *FAST]

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from mjxcpg.cli import main
+from mjxcpg.cli.main import main
 
 WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
 
@@ -31,7 +31,7 @@ def test_evaluate_rejects_wrong_count(capsys):
 
 
 def test_evaluate_renders_a_gif(tmp_path, capsys):
-    from mjxcpg.render import RenderError, check_available
+    from mjxcpg.media.render import RenderError, check_available
 
     try:
         check_available()
@@ -67,7 +67,7 @@ def test_search_random_tiny_budget(tmp_path, capsys):
     args = ["search", "--algo", "random", "--budget", "10", "--out", str(out)]
     args += ["--backend", "native", "--horizon", "20", "--option", "batch_size=5"]
     assert main(args) == 0
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     h = History.load(out)
     assert h.n == 10
@@ -88,7 +88,7 @@ def test_evaluate_best_of_a_run(tmp_path, capsys):
     capsys.readouterr()
     ev = ["evaluate", "--best", str(out), "--backend", "native", "--json"]  # the run's horizon
     assert main(ev) == 0
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     h = History.load(out)
     assert json.loads(capsys.readouterr().out)["reward"] == pytest.approx(h.reward.max())
@@ -107,8 +107,8 @@ def _search(out, *extra):
 def test_table_csv_has_one_row_per_evaluation_with_physical_parameters(tmp_path, capsys):
     import csv
 
-    from mjxcpg.history import History
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.search.history import History
+    from mjxcpg.walk.space import SearchSpace
 
     assert _search(tmp_path / "run") == 0
     assert main(["table", str(tmp_path / "run"), "--out", str(tmp_path / "t.csv")]) == 0
@@ -143,7 +143,7 @@ def test_search_resume_continues_the_same_run(tmp_path, capsys):
     args = ["search", "--algo", "random", "--budget", "20", "--option", "batch_size=5"]
     argv = [*args, "--out", str(tmp_path / "run"), "--backend", "native", "--horizon", "5"]
     assert main([*argv, "--resume"]) == 0
-    from mjxcpg.history import History
+    from mjxcpg.search.history import History
 
     h = History.load(tmp_path / "run")
     assert h.n == 20 and set(h["steps"].tolist()) <= set(range(6))
@@ -192,9 +192,9 @@ def test_show_names_a_damaged_run_and_skips_it_only_when_asked(tmp_path, capsys)
 @pytest.mark.parametrize("model", ["nao.xml", "nao_v1.xml"])
 def test_a_run_records_the_model_file_that_walked_it(tmp_path, capsys, model):
     """The History names the model file and its SHA-256, so walks of two models never mix."""
-    from mjxcpg import constants as C
-    from mjxcpg.history import History
-    from mjxcpg.robot import model_identity
+    from mjxcpg.model import constants as C
+    from mjxcpg.model.robot import model_identity
+    from mjxcpg.search.history import History
 
     path = C.ASSET_DIR / model
     out = tmp_path / "run"

@@ -3,8 +3,8 @@
 import io
 import sys
 
-from mjxcpg.cli import main
-from mjxcpg.compare import _Progress
+from mjxcpg.cli.main import main
+from mjxcpg.study.compare import _Progress
 
 
 class _Terminal(io.StringIO):

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.cpg import CPG_JOINTS
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.export import LimitError, check_limits, naoqi_trajectory, write_naoqi
-from mjxcpg.rollout import WalkConfig
+from mjxcpg.export.naoqi import LimitError, check_limits, naoqi_trajectory, write_naoqi
+from mjxcpg.walk.cpg import CPG_JOINTS
+from mjxcpg.walk.rollout import WalkConfig
 
 WALKER = [0.7648, 0.6980, 0.0975, 0.2932, 0.6865, 0.2626, -0.0190, 0.2211, -0.2239, 0.5038]
 
@@ -47,7 +47,7 @@ def test_out_of_limit_angle_is_named():
 
 
 def test_robustness_without_perturbation_reproduces_the_nominal_walk(space):
-    from mjxcpg.robustness import Perturbations, recheck
+    from mjxcpg.study.robustness import Perturbations, recheck
 
     ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=100))
     x = np.array([WALKER, [0.5] * 6 + [-0.3, 0.25, -0.2, 0.5]])
@@ -57,7 +57,7 @@ def test_robustness_without_perturbation_reproduces_the_nominal_walk(space):
 
 
 def test_robustness_perturbations_change_the_walk(space):
-    from mjxcpg.robustness import recheck
+    from mjxcpg.study.robustness import recheck
 
     ev = Evaluator(space=space, backend="native", cfg=WalkConfig(horizon=100))
     out = recheck(ev, np.array([WALKER]), trials=4, seed=1)
@@ -77,7 +77,7 @@ def test_non_finite_angles_are_refused_by_joint_and_sample():
 def test_a_walk_that_fell_says_when(trace):
     from dataclasses import replace
 
-    from mjxcpg.export import fall_note
+    from mjxcpg.export.naoqi import fall_note
 
     assert fall_note(trace) is None if not trace.result["fell"] else True
     fell = replace(trace, result={**trace.result, "fell": True, "steps": 120})

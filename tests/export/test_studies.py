@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjxcpg.cli import main
-from mjxcpg.history import History
+from mjxcpg.cli.main import main
+from mjxcpg.search.history import History
 
 optuna = pytest.importorskip("optuna")
 from optuna.storages.journal import JournalFileBackend, JournalStorage  # noqa: E402
@@ -110,8 +110,8 @@ def test_an_existing_file_is_replaced_whole(cmp, tmp_path, capsys):
 
 def _nan_run(path: Path) -> History:
     """A hand-made run of 4 evaluations whose second reward is NaN and third +inf."""
-    from mjxcpg.history import Batch, told_rewards
-    from mjxcpg.space import SearchSpace
+    from mjxcpg.search.history import Batch, told_rewards
+    from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
     h = History.create(
@@ -167,7 +167,7 @@ def _rows(storage) -> list:
 
 def test_sqlite_holds_what_optunas_add_trials_writes(cmp, tmp_path, capsys, monkeypatch):
     """SQLite trials go in through Optuna's table models in one transaction: the same rows."""
-    from mjxcpg import studies
+    from mjxcpg.export import optuna as studies
 
     for h in (_nan_run(tmp_path / "nan"), History.load(cmp / "random" / "seed_1")):
         fast, slow = tmp_path / f"{h.path.name}_fast.db", tmp_path / f"{h.path.name}_slow.db"

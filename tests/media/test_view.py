@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from mjxcpg.cli import main
+from mjxcpg.cli.main import main
 
 WALKER = "0.7648,0.6980,0.0975,0.2932,0.6865,0.2626,-0.0190,0.2211,-0.2239,0.5038"
 HORIZON = 50  # 0.5 s of walk: a 2 s replay loops over it

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from mjxcpg import constants as C
-from mjxcpg.robot import ModelError, hinges, load_model, stand_mjdata, welded_joints
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import ModelError, hinges, load_model, stand_mjdata, welded_joints
 
 
 def test_loads_in_mjx_and_steps_without_nan(model):
@@ -208,7 +208,7 @@ def test_corrupt_model_file_names_the_path(tmp_path):
 
 
 def test_render_stand_pose(tmp_path):
-    from mjxcpg.render import RenderError, render_model
+    from mjxcpg.media.render import RenderError, render_model
 
     try:
         out = render_model(tmp_path / "nao.png", size=(160, 120))

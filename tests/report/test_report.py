@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from mjxcpg.cli import main
-from mjxcpg.metrics import line_label
+from mjxcpg.cli.main import main
+from mjxcpg.search.counts import line_label
 
 TINY = (
     'algos = ["random", "ga"]\nbudget = 60\nseeds = 2\nhorizon = 20\nbackend = "native"\n'
@@ -73,7 +73,7 @@ def test_comparison_page_holds_counts_tests_figure_gaits_and_settings(made):
     assert _external(text) == [] and "<script" not in text and "<link" not in text
     assert "<svg" in text and "<?xml" not in text  # the figure, inline
     # every line the comparison counts is a column, every algorithm and checkpoint a row
-    from mjxcpg.compare import all_lines, load_config
+    from mjxcpg.study.compare import all_lines, load_config
 
     cfg = load_config(made / "cmp")
     for line in all_lines(cfg):
@@ -114,8 +114,8 @@ def test_shards_are_merged_as_show_merges_them(made, tmp_path):
 
 
 def test_without_opengl_the_page_says_so_and_holds_the_rest(made, tmp_path, monkeypatch):
-    from mjxcpg import render
-    from mjxcpg.report import make_report
+    from mjxcpg.media import render
+    from mjxcpg.report.page import make_report
 
     why = "offscreen rendering is unavailable (MUJOCO_GL='none'): no GL backend loads"
     monkeypatch.setattr(render, "_unavailable", why)

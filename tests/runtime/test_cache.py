@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from mjxcpg import cache
+from mjxcpg.runtime import cache
 
 
 def test_the_cache_directory_is_keyed_to_this_machine():

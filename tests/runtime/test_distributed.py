@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from mjxcpg import cache, distributed
 from mjxcpg.errors import UsageError
-from mjxcpg.rollout import FIELDS
+from mjxcpg.runtime import cache, distributed
+from mjxcpg.walk.rollout import FIELDS
 
 # Short walks: sets that fall near step 27 and sets that stand to the horizon. One pool of 4
 # slots over the two devices (2 per process): 5 walks fill it, the fifth waits for a refill.
@@ -110,7 +110,7 @@ def _launch(x, tmp_path, nproc):
 
 def test_two_processes_walk_one_batch_as_one_process_does(space, tmp_path):
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.rollout import WalkConfig
+    from mjxcpg.walk.rollout import WalkConfig
 
     x = _batch(space)
     outs = _launch(x, tmp_path, 2)

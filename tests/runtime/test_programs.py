@@ -8,8 +8,8 @@ import jax
 import numpy as np
 import pytest
 
-from mjxcpg import programs
-from mjxcpg.devices import batch_sharding
+from mjxcpg.runtime import programs
+from mjxcpg.runtime.devices import batch_sharding
 
 # A small program with PyTree arguments and MJX's LAPACK calls (Cholesky, triangular solve),
 # stored under the directory given as argv[1]; prints whether it traced, and its result.
@@ -124,7 +124,7 @@ def test_a_wrong_declared_output_structure_is_named(tmp_path, monkeypatch):
 def test_the_mjx_chunk_program_equals_the_plain_jit_bit_for_bit(space):
     """The stored chunk program of the MJX backend against `jit` of the same function."""
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.rollout import WalkConfig
+    from mjxcpg.walk.rollout import WalkConfig
 
     ev = Evaluator(space=space, backend="mjx", cfg=WalkConfig(horizon=30), buckets=(4,), chunk=20)
     impl = ev.impl

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.history import Batch, History, HistoryError, checksum
+from mjxcpg.search.history import Batch, History, HistoryError, checksum
 
 META = {"algorithm": "ga", "options": {"population_size": 3}, "seed": 0, "dim": 2, "budget": 9}
 

@@ -7,10 +7,10 @@ import pytest
 
 from mjxcpg.algorithms import make
 from mjxcpg.errors import RunError, RunLocked
-from mjxcpg.history import History, HistoryError, checksum
-from mjxcpg.lock import DirLock
-from mjxcpg.metrics import counts_at_lines, final_counts
-from mjxcpg.search import NONFINITE_REWARD, ResumeMismatch, run_search
+from mjxcpg.runtime.lock import DirLock
+from mjxcpg.search.counts import counts_at_lines, final_counts
+from mjxcpg.search.history import History, HistoryError, checksum
+from mjxcpg.search.loop import NONFINITE_REWARD, ResumeMismatch, run_search
 
 D = 4
 TINY_BO = dict(n_init=20, q=5, n_candidates=256, n_best=8, pool_size=32, n_starts=4, n_steps=5)

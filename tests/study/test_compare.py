@@ -6,7 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from mjxcpg.compare import (
+from mjxcpg.errors import HistoryError, RunError, UsageError
+from mjxcpg.evaluator import Evaluator
+from mjxcpg.study.compare import (
     CompareConfig,
     Shard,
     format_table,
@@ -16,9 +18,7 @@ from mjxcpg.compare import (
     shard_runs,
     show,
 )
-from mjxcpg.errors import HistoryError, RunError, UsageError
-from mjxcpg.evaluator import Evaluator
-from mjxcpg.rollout import WalkConfig
+from mjxcpg.walk.rollout import WalkConfig
 
 CFG = dict(algos=("random", "ga"), budget=60, seeds=2, horizon=20, backend="native")
 
@@ -173,7 +173,7 @@ def test_a_corrupt_config_json_is_named(tmp_path, evaluator):
 
 def test_a_comparison_another_process_writes_is_refused(tmp_path, evaluator):
     from mjxcpg.errors import RunLocked
-    from mjxcpg.lock import DirLock
+    from mjxcpg.runtime.lock import DirLock
 
     out = tmp_path / "cmp"
     run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
@@ -205,8 +205,8 @@ def test_the_table_gives_median_and_quartiles_and_the_rank_tests_cover_every_pai
 def test_the_fall_line_counts_falls_and_the_others_count_sets_reaching_them():
     """-0.1 counts rewards below it (a failed, non-finite walk is a fall), 0.07 and 0.1 the
     rewards at or above them, as `metrics.counts_at_lines` and the progress lines do."""
-    from mjxcpg.compare import count_table
-    from mjxcpg.metrics import WALKING, outcomes
+    from mjxcpg.search.counts import WALKING, outcomes
+    from mjxcpg.study.compare import count_table
 
     r = np.array([-0.5, -0.2, np.nan, -0.1, 0.0, 0.08, 0.1, 0.3])
     walks = np.array([0, 0, 0, 0, 1, 1, 0, 1], bool)  # the 0.0 walker is under the line

@@ -3,7 +3,7 @@
 Thresholds are the ones the model was built to meet (README, "The NAO model"): unloaded top speed
 within 0.8-1.15 x NAO's published joint speed and joint torque inside the DC motor's torque-speed
 line; a 5 N push on the standing torso slides the soles at most 1 mm in 1 s; on the reported
-walkers (experiments/walkers.json, written by experiments/fidelity.py) the soles sink at most
+walkers (tests/data/walkers.json, written by experiments/fidelity.py) the soles sink at most
 2 mm and creep below the friction cone at most 1 mm per second of contact; no walk blows up.
 """
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjxcpg import constants as C
-from mjxcpg import fidelity
+from mjxcpg.model import constants as C
+from mjxcpg.study import fidelity
 
 # One joint of every motor and reduction, and every other CPG joint (left side; right mirrors).
 SERVO_JOINTS = (
@@ -32,7 +32,7 @@ SERVO_JOINTS = (
     "LElbowRoll",  # arm173
     "LWristYaw",  # wrist
 )
-WALKERS = Path(__file__).resolve().parent.parent / "experiments" / "walkers.json"
+WALKERS = Path(__file__).resolve().parents[1] / "data" / "walkers.json"
 
 
 def _model_with(joint: str):
@@ -67,8 +67,8 @@ def test_a_5N_push_slides_the_soles_under_1mm(model, force):
 
 def test_standing_sinks_under_1mm(model):
     stand = np.asarray(model.key(C.STAND_KEYFRAME).ctrl)
-    from mjxcpg import cpg
-    from mjxcpg.robot import actuator_ids
+    from mjxcpg.model.robot import actuator_ids
+    from mjxcpg.walk import cpg
 
     targets = np.tile(stand[actuator_ids(model, cpg.CPG_JOINTS)], (200, 1))
     st = fidelity.contact_stats(model, targets)
@@ -86,7 +86,7 @@ def test_reported_walkers_sink_under_2mm_and_do_not_creep(space, walker):
     """Replayed on MuJoCo C on the model they were found on (nao_v2.xml), each reported walker
     still walks 6 s to its recorded reward, and its soles hold."""
     from mjxcpg.evaluator import Evaluator
-    from mjxcpg.robot import load_model
+    from mjxcpg.model.robot import load_model
 
     model = load_model(C.MODEL_V2_XML)
     ev = Evaluator(space=space, backend="native", model=model, model_path=C.MODEL_V2_XML)

@@ -5,7 +5,7 @@ from math import comb
 import numpy as np
 import pytest
 
-from mjxcpg.stats import holm, pairwise, rank_test, summary
+from mjxcpg.study.stats import holm, pairwise, rank_test, summary
 
 
 def test_summary_is_median_quartiles_and_spread():

@@ -4,22 +4,22 @@ is walked once and read back after."""
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from mjxcpg import compare, transfer
-from mjxcpg import constants as C
-from mjxcpg.compare import CompareConfig
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.robot import load_model
+from mjxcpg.model.robot import load_model
+from mjxcpg.study import compare, transfer
+from mjxcpg.study.compare import CompareConfig
 
 WALKERS = np.array(
     [
         w["params"]
         for w in json.loads(
-            (C.ASSET_DIR.parent.parent / "experiments" / "walkers.json").read_text()
+            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
         )["walkers"]
     ]
 )

@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjxcpg import cpg
-from mjxcpg.constants import JOINTS
+from mjxcpg.model.constants import JOINTS
+from mjxcpg.walk import cpg
 
 DT = 0.01
 N_STEPS = 2000  # 20 s; one length everywhere so each traced function compiles once

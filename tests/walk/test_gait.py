@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mjxcpg import constants as C
-from mjxcpg import gait
 from mjxcpg.evaluator import Evaluator
+from mjxcpg.model import constants as C
+from mjxcpg.walk import gait
 
 # The sets below were found on the first NAO model (kept as nao_v1.xml); what is tested is the
 # classifier on their trajectories, so they walk on that model, whatever the current one does.

@@ -4,8 +4,8 @@ import jax
 import numpy as np
 import pytest
 
-from mjxcpg import cpg
-from mjxcpg.space import DEFAULT_K, SearchSpace, parse_params
+from mjxcpg.walk import cpg
+from mjxcpg.walk.space import DEFAULT_K, SearchSpace, parse_params
 
 # The report's parameter table (docs/design.md), typed here independently of the module on purpose.
 TABLE = {

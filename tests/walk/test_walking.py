@@ -1,20 +1,22 @@
 """The gait measured inside every walk, the walking definition, and the walking line."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mjxcpg import constants as C
-from mjxcpg import gait, metrics
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.robot import load_model
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import load_model
+from mjxcpg.search import counts as metrics
+from mjxcpg.walk import gait
 
 WALKERS = np.array(
     [
         w["params"]
         for w in json.loads(
-            (C.ASSET_DIR.parent.parent / "experiments" / "walkers.json").read_text()
+            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
         )["walkers"]
     ]
 )
@@ -105,7 +107,7 @@ def test_distinct_thins_near_duplicates():
 
 
 def test_resume_refuses_a_changed_walking_definition(monkeypatch):
-    from mjxcpg.context import differences
+    from mjxcpg.search.context import differences
 
     saved = {"gait": gait.definition()}
     monkeypatch.setattr(gait, "MAX_SLIP_RATE", gait.MAX_SLIP_RATE / 2)
@@ -116,7 +118,7 @@ def test_resume_refuses_a_changed_walking_definition(monkeypatch):
 def test_the_walk_objective_pays_only_walks():
     """Under --objective walk a sliding 0.3 earns at most 0, a fall keeps its penalty, a walk
     keeps the report's reward."""
-    from mjxcpg.objective import WALK_CAP, walk_reward
+    from mjxcpg.search.objective import WALK_CAP, walk_reward
 
     r = walk_reward([0.3, -0.45, 0.2, -0.05], [False, False, True, False])
     assert r.tolist() == [WALK_CAP, -0.45, 0.2, -0.05]
@@ -124,9 +126,9 @@ def test_the_walk_objective_pays_only_walks():
 
 def test_a_walk_objective_search_records_both_rewards(tmp_path):
     from mjxcpg.algorithms import make
-    from mjxcpg.history import History
-    from mjxcpg.objective import make_evaluator, make_objective
-    from mjxcpg.search import run_search
+    from mjxcpg.search.history import History
+    from mjxcpg.search.loop import run_search
+    from mjxcpg.search.objective import make_evaluator, make_objective
 
     ev = make_evaluator("native", 20)
     h = run_search(make("random", 10, batch_size=5), make_objective(ev, "walk"), 5, 0, tmp_path)

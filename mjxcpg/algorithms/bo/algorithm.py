@@ -57,11 +57,11 @@ import numpy as np
 from flax import struct
 from scipy.stats import qmc
 
-from mjxcpg.algorithms import gp
-from mjxcpg.algorithms.acquisition import ACQUISITIONS
 from mjxcpg.algorithms.base import Algorithm, Options, check, seed_from_key
-from mjxcpg.algorithms.maximise import propose
-from mjxcpg.algorithms.schedule import REPORT_SCHEDULE, Schedule, check_schedule, phase
+from mjxcpg.algorithms.bo import gp
+from mjxcpg.algorithms.bo.acquisition import ACQUISITIONS
+from mjxcpg.algorithms.bo.maximise import propose
+from mjxcpg.algorithms.bo.schedule import REPORT_SCHEDULE, Schedule, check_schedule, phase
 
 
 @dataclasses.dataclass(frozen=True)

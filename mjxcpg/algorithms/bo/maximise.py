@@ -40,8 +40,8 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from mjxcpg.algorithms import gp
-from mjxcpg.algorithms.acquisition import score
+from mjxcpg.algorithms.bo import gp
+from mjxcpg.algorithms.bo.acquisition import score
 
 # The ascent runs in `ascent_dtype` only where the Gram matrix is this well conditioned:
 # cond(K) <= 1 + N variance / noise. On fitted posteriors (n = 850, noise rescaled) the float32

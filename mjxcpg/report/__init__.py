@@ -1,0 +1,4 @@
+"""report: one self-contained HTML page of a comparison or a run.
+
+May import: `export`, `study` and every layer below them.
+"""

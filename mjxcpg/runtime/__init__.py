@@ -1,0 +1,6 @@
+"""runtime: the ground floor. The machine and the process: XLA devices and threads, the JAX
+compilation cache, traced MJX programs kept across processes, multi-process JAX, file locks,
+the one atomic file write and plain-JSON conversion, and the host's name.
+
+May import: `mjxcpg.errors` and the standard library, JAX and NumPy; no other layer.
+"""
