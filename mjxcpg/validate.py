@@ -11,6 +11,23 @@ from mjxcpg.errors import UsageError
 
 SEED_MAX = 2**32 - 1  # jax.random.key takes an unsigned 32-bit seed
 
+# The physics backends, by name (`mjxcpg.backends.REGISTRY` has one class for each; a test holds
+# the two equal). Named here so that a command checks a name without importing JAX or MuJoCo.
+BACKENDS = ("mjx", "native")
+BACKEND_CHOICES = ("auto", *BACKENDS)  # "auto": the evaluator picks (`evaluator.auto_backend`)
+
+
+def backend(name, what: str = "backend", auto: bool = True) -> str:
+    """`name` as a backend name (one of BACKEND_CHOICES, or BACKENDS when not `auto`).
+
+    Raises:
+        UsageError: naming the bad value and the choices.
+    """
+    choices = BACKEND_CHOICES if auto else BACKENDS
+    if not isinstance(name, str) or name not in choices:
+        raise UsageError(f"unknown {what} {name!r}; choose one of {choices}")
+    return name
+
 
 def positive_int(name: str, value) -> int:
     """`value` as an int >= 1, or UsageError naming `name`."""

@@ -124,11 +124,9 @@ class Options:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable values (tuples as lists) that `from_dict` reads back unchanged."""
+        from mjxcpg.runtime.files import plain
 
-        def plain(v):
-            return [plain(x) for x in v] if isinstance(v, tuple) else v
-
-        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        return plain({f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
 
 
 class Algorithm(abc.ABC):

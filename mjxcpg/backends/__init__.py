@@ -18,9 +18,9 @@ REGISTRY: dict[str, type[Backend]] = {"mjx": MJXBackend, "native": NativeBackend
 
 def get(name: str) -> type[Backend]:
     """The backend class registered under `name`; ValueError naming the choices otherwise."""
-    if name not in REGISTRY:
-        raise ValueError(f"unknown backend {name!r}; choose one of {tuple(REGISTRY)}")
-    return REGISTRY[name]
+    from mjxcpg.validate import backend
+
+    return REGISTRY[backend(name, auto=False)]
 
 
 __all__ = ["REGISTRY", "Backend", "MJXBackend", "NativeBackend", "get"]

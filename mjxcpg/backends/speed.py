@@ -14,6 +14,8 @@ import os
 import platform
 from pathlib import Path
 
+from mjxcpg.runtime.files import write_text
+
 
 def _cache_file() -> Path:
     root = os.environ.get("MJXCPG_CACHE_DIR") or Path.home() / ".cache" / "mjxcpg"
@@ -49,9 +51,7 @@ def record_rates(rates: dict[str, float]) -> None:
         table = {}
     table[host_key()] = {k: float(v) for k, v in rates.items()}
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(table, indent=2))
-    tmp.replace(path)
+    write_text(path, json.dumps(table, indent=2))
 
 
 def measured_rates() -> dict[str, float]:

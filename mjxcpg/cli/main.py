@@ -117,13 +117,14 @@ def _walk_options(
     p: argparse.ArgumentParser, defaults: bool = True, backend: bool = True, run: bool = False
 ) -> None:
     """--backend, --horizon, --model; `run`: the horizon defaults to a given run's."""
-    from mjxcpg.search.objective import backend_names, default_walk
+    from mjxcpg.search.objective import default_walk
+    from mjxcpg.validate import BACKEND_CHOICES
 
     walk = default_walk()
     if backend:
         p.add_argument(
             "--backend",
-            choices=backend_names(),
+            choices=BACKEND_CHOICES,
             default="auto" if defaults else None,
             help="auto: the backend `mjxcpg bench` measured faster on this host (never benched: "
             "native on a CPU, mjx with an accelerator)",
@@ -479,14 +480,12 @@ def cmd_robustness(args) -> int:
 
 def cmd_bench(args) -> int:
     from mjxcpg.errors import UsageError
-    from mjxcpg.search.objective import backend_names
     from mjxcpg.study.bench import run_bench
-    from mjxcpg.validate import out_file
+    from mjxcpg.validate import BACKENDS, out_file
 
-    registered = backend_names()[1:]
-    bad = [b for b in args.backends if b not in registered]
+    bad = [b for b in args.backends if b not in BACKENDS]
     if bad:
-        raise UsageError(f"--backends: unknown backend(s) {bad}; choose among {registered}")
+        raise UsageError(f"--backends: unknown backend(s) {bad}; choose among {BACKENDS}")
     out = Path(args.out)
     if not out.parent.exists():  # bench makes its directory (runs/ on a fresh clone)
         from mjxcpg.validate import new_dir
@@ -561,8 +560,8 @@ def cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for the tests)."""
     from mjxcpg.algorithms import ALGORITHMS
-    from mjxcpg.search.objective import backend_names
     from mjxcpg.study.compare import CompareConfig
+    from mjxcpg.validate import BACKENDS
 
     algos = ", ".join(ALGORITHMS)
     report = CompareConfig.__dataclass_fields__  # the report's defaults: budget, seeds
@@ -678,8 +677,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--backends",
         type=_names,
-        default=list(backend_names()[1:]),
-        help="comma-separated among " + ", ".join(backend_names()[1:]),
+        default=list(BACKENDS),
+        help="comma-separated among " + ", ".join(BACKENDS),
     )
     b.set_defaults(func=cmd_bench)
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import RunError, UsageError
-from mjxcpg.search.history import fsync_dir
+from mjxcpg.runtime.files import json_scalar, replaced
 
 # Optuna's RDB storage on SQLite, and its journal file.
 SQLITE_FORMATS = (".db", ".sqlite")
@@ -99,34 +99,32 @@ def write(
     if len(set(names)) != len(names):
         twice = sorted({n for n in names if names.count(n) > 1})
         raise RunError(f"{out}: two runs would be the same study: {', '.join(twice)}")
-    tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}{out.suffix}")  # beside it, hidden
     verbosity = optuna.logging.get_verbosity()
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # no line per study created
     try:
-        _clean(tmp)
-        storage = _storage(tmp, journal=out.suffix.lower() == JOURNAL_FORMAT)
-        try:
-            for name, attrs, ts in built:
-                if progress is not None:
-                    progress(f"writing study {name} ({len(ts)} trials)")
-                study = optuna.create_study(storage=storage, study_name=name, direction="maximize")
-                for key, value in attrs.items():
-                    study.set_user_attr(key, value)
-                if not (
-                    isinstance(storage, optuna.storages.RDBStorage) and _insert(storage, name, ts)
-                ):
-                    study.add_trials(ts)
-        finally:
-            engine = getattr(storage, "engine", None)  # RDBStorage: close its connections
-            if engine is not None:
-                engine.dispose()
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, out)
+        with replaced(out, suffix=out.suffix) as tmp:  # hidden beside it, renamed when whole
+            _clean(tmp)
+            storage = _storage(tmp, journal=out.suffix.lower() == JOURNAL_FORMAT)
+            try:
+                for name, attrs, ts in built:
+                    if progress is not None:
+                        progress(f"writing study {name} ({len(ts)} trials)")
+                    study = optuna.create_study(
+                        storage=storage, study_name=name, direction="maximize"
+                    )
+                    for key, value in attrs.items():
+                        study.set_user_attr(key, value)
+                    if not (
+                        isinstance(storage, optuna.storages.RDBStorage)
+                        and _insert(storage, name, ts)
+                    ):
+                        study.add_trials(ts)
+            finally:
+                engine = getattr(storage, "engine", None)  # RDBStorage: close its connections
+                if engine is not None:
+                    engine.dispose()
     finally:
         optuna.logging.set_verbosity(verbosity)
-        _clean(tmp)
-    fsync_dir(out.parent)
     return Written(out, tuple(names), sum(len(ts) for _, _, ts in built))
 
 
@@ -190,7 +188,7 @@ def trials(history) -> list:
     for i in range(history.n):
         batch = int(a["batch"][i])
         user = {"index": int(a["index"][i]), "batch": batch}
-        user |= {k: _plain(a[k][i]) for k in attrs if np.ndim(a[k][i]) == 0}
+        user |= {k: json_scalar(a[k][i]) for k in attrs if np.ndim(a[k][i]) == 0}
         values = {name: float(x) for name, x in zip(dists, params[i], strict=True)}
         for name, x in values.items():
             if not dists[name].low <= x <= dists[name].high:
@@ -277,14 +275,6 @@ def _from_unit(history, U) -> np.ndarray:
     except (KeyError, TypeError, ValueError):
         space = SearchSpace.default()
     return space.from_unit(U)
-
-
-def _plain(x):
-    """A JSON value: Python bool / int / float, a non-finite float as None."""
-    x = np.asarray(x).item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def _storage(path: Path, journal: bool):

@@ -142,19 +142,14 @@ def write(cols: dict[str, np.ndarray], out: str | os.PathLike) -> Path:
     if out.suffix.lower() == ".parquet":
         import pandas as pd
 
-        pd.DataFrame({k: _plain(v) for k, v in cols.items()}).to_parquet(out, index=False)
+        pd.DataFrame({k: v.tolist() for k, v in cols.items()}).to_parquet(out, index=False)
         return out
     names = list(cols)
     n = len(cols[names[0]])
-    columns = [_plain(cols[k]) for k in names]
+    columns = [cols[k].tolist() for k in names]
     with open(out, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(names)
         for i in range(n):
             w.writerow([c[i] for c in columns])
     return out
-
-
-def _plain(a: np.ndarray) -> list:
-    """Python values: bools as True/False, floats with their full repr (round trip exact)."""
-    return a.tolist()

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
+from mjxcpg.runtime.files import json_scalar, write_text
 
 SUFFIXES = (".html", ".htm")
 GAITS = 3  # best gaits shown per algorithm
@@ -224,7 +225,7 @@ def best_gaits(runs: Sequence, n: int = GAITS) -> list[Gait]:
     """An algorithm's best `n` sets across its runs (seeds): walking sets first (the walking
     line, best reward first), then, where fewer walk, the best of the rest; each farther than
     `metrics.DISTINCT_RADIUS` in the unit cube from every set chosen before it."""
-    from mjxcpg.search.counts import DISTINCT_RADIUS, WALKING_REWARD
+    from mjxcpg.search.counts import DISTINCT_RADIUS, on_walking_line
     from mjxcpg.study.compare import run_outcomes
 
     pool = []  # (history, arrays, outcomes) per run that holds evaluations
@@ -234,7 +235,7 @@ def best_gaits(runs: Sequence, n: int = GAITS) -> list[Gait]:
     if not pool:
         return []
     reward = np.concatenate([o["reward"] for _, _, o in pool])
-    walks = np.concatenate([(o["reward"] >= WALKING_REWARD) & o["walking"] for _, _, o in pool])
+    walks = np.concatenate([on_walking_line(o["reward"], o["walking"]) for _, _, o in pool])
     u = np.concatenate([a["U"] for _, a, _ in pool])
     run = np.concatenate([np.full(len(o), i) for i, (_, _, o) in enumerate(pool)])
     local = np.concatenate([np.arange(len(o)) for _, _, o in pool])
@@ -256,7 +257,7 @@ def best_gaits(runs: Sequence, n: int = GAITS) -> list[Gait]:
         space = _space(h.meta)
         params = a["params"][k] if "params" in a else space.from_unit(u[i][None])[0]
         record = {
-            name: _plain(a[name][k])
+            name: json_scalar(a[name][k])
             for name in h.field_names
             if name not in ("params", "reward_told") and np.ndim(a[name][k]) == 0
         }
@@ -274,11 +275,6 @@ def best_gaits(runs: Sequence, n: int = GAITS) -> list[Gait]:
             )
         )
     return out
-
-
-def _plain(v):
-    v = np.asarray(v).item()
-    return v
 
 
 def _encode(images: list[np.ndarray], fps: float) -> str:
@@ -874,24 +870,6 @@ def page(
     return "\n".join(body)
 
 
-def write_atomic(text: str, out: Path) -> Path:
-    """Write `text` to `out` whole or not at all (a temporary file, fsynced, renamed)."""
-    out = Path(out)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return out
-
-
 @dataclass
 class Made:
     """What `make_report` wrote."""
@@ -948,7 +926,7 @@ def make_report(
         )
     seconds = time.perf_counter() - t0
     text = page(src, chosen, notice, gaits, model_path, cpu_name(), seconds)
-    write_atomic(text, out)
+    write_text(out, text)
     return Made(
         out,
         time.perf_counter() - t0,

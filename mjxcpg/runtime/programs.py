@@ -44,6 +44,7 @@ import numpy as np
 from jax import export
 
 from mjxcpg.runtime import cache as jax_cache
+from mjxcpg.runtime.files import atomic_write
 
 SUFFIX = ".jaxexport"
 _VERSIONED = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "flatbuffers")
@@ -228,9 +229,8 @@ class StoredProgram:
         if path is not None:
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_suffix(f".{os.getpid()}.tmp")
-                tmp.write_bytes(exp.serialize())
-                tmp.replace(path)  # atomic: a reader sees the whole file or none
+                data = exp.serialize()
+                atomic_write(path, lambda f: f.write(data))  # a reader sees all of it or none
             except OSError as e:
                 warnings.warn(f"could not store {path} ({e}): traced again next time", stacklevel=2)
         return exp

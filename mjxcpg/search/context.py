@@ -3,9 +3,10 @@ resume, so walks of different settings never mix in one run."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from typing import Any
+
+from mjxcpg.runtime.files import plain
 
 # The keys `--resume` compares, in the order a mismatch is reported.
 KEYS = (
@@ -44,11 +45,6 @@ def walk_context(evaluator) -> dict[str, Any]:
         "model": model_identity(getattr(evaluator, "model_path", None)),
         "version": package_version(),
     }
-
-
-def plain(obj: Any) -> Any:
-    """JSON round trip, so tuples and lists (and int/float keys) compare as they are saved."""
-    return json.loads(json.dumps(obj))
 
 
 def differences(saved: dict[str, Any], given: dict[str, Any]) -> list[str]:

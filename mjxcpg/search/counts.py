@@ -23,6 +23,7 @@ __all__ = [
     "WALKING",
     "counts_at_lines",
     "final_counts",
+    "on_walking_line",
     "outcomes",
     "line_label",
     "short_label",
@@ -30,6 +31,20 @@ __all__ = [
 
 WALKING = "walking"  # the walking line: reward >= WALKING_REWARD and a walking gait
 WALKING_REWARD = 0.07  # the report's "walks steadily"
+
+
+def on_walking_line(reward, walking) -> np.ndarray:
+    """Which walks are on the walking line: reward >= WALKING_REWARD and a walking gait.
+
+    Args:
+        reward: rewards, any shape.
+        walking: the gait's walking verdicts (`gait.is_walking`), the same shape.
+
+    Returns:
+        A bool array of that shape.
+    """
+    return (np.asarray(reward) >= WALKING_REWARD) & np.asarray(walking, bool)
+
 
 # How tables and figures name each line.
 LINE_LABELS = {
@@ -89,7 +104,7 @@ def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict:
         if line == WALKING:
             if walking is None:
                 raise ValueError("the walking line needs outcome records (metrics.outcomes)")
-            out[WALKING] = np.cumsum((r >= WALKING_REWARD) & walking)
+            out[WALKING] = np.cumsum(on_walking_line(r, walking))
             continue
         line = float(line)
         hit = (r >= line) if line >= 0 else ~(r >= line)

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from mjxcpg.errors import HistoryError
+from mjxcpg.runtime.files import atomic_write
 from mjxcpg.runtime.lock import LOCK_FILE
 
 # 2: batch checksums and the run's context in meta.json (format 1 had neither).
@@ -125,30 +126,6 @@ class Batch:
             n_nonfinite=int(arrays["n_nonfinite"]),
             diagnostics={k[5:]: v for k, v in arrays.items() if k.startswith("diag.")},
         )
-
-
-def fsync_dir(path: Path) -> None:
-    """Make a rename in `path` durable (the directory's entry, not only the file)."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: Path, write) -> None:
-    """Write a file through `write(fileobj)` so that it appears whole or not at all."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    fsync_dir(path.parent)
 
 
 def _batch_path(root: Path, number: int) -> Path:

@@ -16,13 +16,6 @@ import numpy as np
 from mjxcpg.errors import UsageError
 
 
-def backend_names() -> tuple[str, ...]:
-    """The backends a command accepts: "auto" and every registered one."""
-    from mjxcpg.evaluator import BACKENDS
-
-    return ("auto", *BACKENDS)
-
-
 def default_walk():
     """The default walk settings (`rollout.WalkConfig()`): horizon, control period, blend."""
     from mjxcpg.walk.rollout import WalkConfig
@@ -69,10 +62,10 @@ def make_evaluator(
 ):
     """The evaluator for a command's walk settings; bad settings raise before any walk."""
     from mjxcpg.evaluator import Evaluator
+    from mjxcpg.validate import backend as check_backend
     from mjxcpg.walk.space import SearchSpace
 
-    if backend not in backend_names():
-        raise UsageError(f"unknown backend {backend!r}; choose one of {backend_names()}")
+    check_backend(backend)
     return Evaluator(
         space=space or SearchSpace.default(),
         backend=backend,

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
+from mjxcpg.runtime.files import write_text
 from mjxcpg.runtime.lock import LOCK_FILE, DirLock
 from mjxcpg.search.counts import (
     STANDARD_LINES,
@@ -73,8 +74,8 @@ class CompareConfig:
 
     def __post_init__(self):
         from mjxcpg.algorithms import ALGORITHMS
-        from mjxcpg.search.objective import backend_names, default_walk
-        from mjxcpg.validate import positive_int
+        from mjxcpg.search.objective import default_walk
+        from mjxcpg.validate import backend, positive_int
 
         if isinstance(self.algos, str):
             self.algos = tuple(a for a in self.algos.split(",") if a)
@@ -99,8 +100,7 @@ class CompareConfig:
         from mjxcpg.search.objective import check_objective
 
         check_objective(self.objective)
-        if self.backend not in backend_names():
-            raise UsageError(f"unknown backend {self.backend!r}; choose one of {backend_names()}")
+        backend(self.backend)
         if self.model is not None:
             self.model = str(self.model)
         if self.cpg_start is not None:
@@ -404,9 +404,7 @@ def _write_config(cfg: CompareConfig, out: Path) -> None:
     if path.exists():
         _config_matches(cfg, out)
         return
-    tmp = out / f".{CONFIG_FILE}.{os.getpid()}"
-    tmp.write_text(json.dumps(cfg.to_dict(), indent=2))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(cfg.to_dict(), indent=2))
 
 
 def run_compare(
@@ -588,12 +586,12 @@ def run_extras(history, budget: int, path: Path | None = None) -> dict:
     (`metrics.distinct` of the walking sets >= 0.07), repeats (`metrics.repeats`) and, where
     the run directory `path` holds its transfer check for these evaluations (`transfer.py`),
     how many of the gaits checked transfer (else None)."""
-    from mjxcpg.search.counts import WALKING_REWARD, distinct, repeats
+    from mjxcpg.search.counts import distinct, on_walking_line, repeats
     from mjxcpg.study import transfer
 
     u = history["U"][:budget]
     rec = run_outcomes(history)[:budget]
-    walking = (rec["reward"] >= WALKING_REWARD) & rec["walking"]
+    walking = on_walking_line(rec["reward"], rec["walking"])
     out = {
         "distinct_walking": distinct(u, rec["reward"], walking),
         "repeats": repeats(u),

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mjxcpg.search.counts import STANDARD_LINES, WALKING, WALKING_REWARD
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, on_walking_line
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def recheck(
         out[f"fraction_{'below' if line < 0 else 'at_or_above'}_{line}"] = float(hit.mean())
         out[f"per_set_{line}"] = hit.mean(axis=1).tolist()
     # the walking line: still >= 0.07 and still stepping without sliding on the perturbed robot
-    walks = (res.reward >= WALKING_REWARD) & np.asarray(res.walking, bool)
+    walks = on_walking_line(res.reward, res.walking)
     walks = walks.reshape(len(x), trials)
     out[f"fraction_{WALKING}"] = float(walks.mean())
     out[f"per_set_{WALKING}"] = walks.mean(axis=1).tolist()

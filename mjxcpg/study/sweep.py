@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.search.context import walk_context
-from mjxcpg.search.counts import STANDARD_LINES, WALKING, WALKING_REWARD
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, on_walking_line
 from mjxcpg.walk import gait
 
 
@@ -27,7 +27,7 @@ def summarise(rewards: np.ndarray, fell: np.ndarray, walking: np.ndarray | None 
     return {
         "n": int(len(rewards)),
         "fell_fraction": float(fell.mean()),
-        WALKING: int(((rewards >= WALKING_REWARD) & walking).sum()),
+        WALKING: int(on_walking_line(rewards, walking).sum()),
         "below_-0.1": int((rewards < low).sum()),
         "at_or_above_0.07": int((rewards >= steady).sum()),
         "at_or_above_0.1": int((rewards >= good).sum()),

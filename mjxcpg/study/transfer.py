@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mjxcpg.search.counts import WALKING_REWARD, distinct_indices, outcomes
-from mjxcpg.search.history import atomic_write
+from mjxcpg.runtime.files import atomic_write
+from mjxcpg.search.counts import WALKING_REWARD, distinct_indices, on_walking_line, outcomes
 
 TRANSFER_SHARE = 0.8  # of the panel a set must walk on
 MAX_SETS = 50  # distinct walking gaits checked per run at most (the best ones)
@@ -126,7 +126,7 @@ def check(evaluator, params: np.ndarray, seed: int = 0) -> dict:
         fields, noise = panel_fields(evaluator.model, len(x), seed)
         res = evaluator.perturbed(np.repeat(x, v, axis=0), fields, noise)
         reward = res.reward.reshape(len(x), v)
-        walks = (reward >= WALKING_REWARD) & np.asarray(res.walking, bool).reshape(len(x), v)
+        walks = on_walking_line(reward, np.asarray(res.walking, bool).reshape(len(x), v))
     else:
         reward, walks = np.zeros((0, v)), np.zeros((0, v), bool)
     share = walks.mean(axis=1) if len(x) else np.zeros(0)
@@ -146,7 +146,7 @@ def sets_to_check(history, budget: int | None = None) -> np.ndarray:
     n = history.n if budget is None else min(budget, history.n)
     walked = history["walking"] if "walking" in history.field_names else None
     rec = outcomes(history.reward, walked)[:n]
-    walking = (rec["reward"] >= WALKING_REWARD) & rec["walking"]
+    walking = on_walking_line(rec["reward"], rec["walking"])
     return distinct_indices(history["U"][:n], rec["reward"], walking)[:MAX_SETS]
 
 

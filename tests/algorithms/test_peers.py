@@ -8,12 +8,12 @@ import sys
 
 import numpy as np
 import pytest
-from test_search import Killer  # the search tests' kill-at-call-n objective
 
 from mjxcpg.algorithms import ALGORITHMS, make, peers
 from mjxcpg.errors import UsageError
 from mjxcpg.search.history import History
 from mjxcpg.search.loop import run_search
+from tests.search.test_search import Killer  # the search tests' kill-at-call-n objective
 
 D = 10
 # name: (options, a budget whose last batch is cut, the batches recorded before the kill)

@@ -277,3 +277,11 @@ def test_native_hip_feedback_walks_step_by_step(space):
     for f in ("reward", "steps"):
         np.testing.assert_array_equal(getattr(fed, f)[:2], getattr(base, f)[:2])
     assert (fed.reward[2], fed.steps[2]) != (base.reward[2], base.steps[2])
+
+
+def test_the_backend_names_are_the_registered_backends():
+    from mjxcpg import backends, validate
+
+    assert validate.BACKENDS == tuple(backends.REGISTRY)
+    with pytest.raises(ValueError, match="'gpu'"):
+        backends.get("gpu")
