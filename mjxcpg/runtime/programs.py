@@ -32,6 +32,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import os
+import threading
 import warnings
 from collections.abc import Sequence
 from functools import cache
@@ -63,59 +64,106 @@ def program_dir() -> Path | None:
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
+# The source scan (`ast.parse` of the package's files) runs under this lock, once per module and
+# process: CPython's parser is not safe to run in several threads at once (python/cpython#106905
+# raised "AST constructor recursion depth mismatch" when the MJX backend compiled its pools in
+# threads), and the scan's result does not change while the process runs.
+SCAN_LOCK = threading.RLock()
+_HASHES: dict[tuple[str | None, Path], str] = {}
 
-def _module_file(name: str) -> Path | None:
+
+def _module_file(name: str, root: Path = PACKAGE_ROOT) -> Path | None:
     """The source file of package module `name` (dotted), or None when it names no module."""
     parts = name.split(".")[1:]
     rel = Path(*parts)
-    candidates = [PACKAGE_ROOT / rel / "__init__.py"]
+    candidates = [root / rel / "__init__.py"]
     if parts:
-        candidates.insert(0, (PACKAGE_ROOT / rel).with_suffix(".py"))
+        candidates.insert(0, (root / rel).with_suffix(".py"))
     for f in candidates:
         if f.is_file():
             return f
     return None
 
 
-def _package_imports(f: Path) -> set[str]:
-    """The package modules a source file imports (`import mjxcpg.x`, `from mjxcpg[.x] import y`)."""
+def _absolute(node: ast.ImportFrom, f: Path, root: Path) -> str | None:
+    """The absolute module an import-from names (a relative one resolved against `f`)."""
+    if node.level == 0:
+        return node.module
+    package = f.parent.relative_to(root.parent).parts  # ("mjxcpg", "walk") for mjxcpg/walk/x.py
+    if node.level - 1 > len(package) - 1:
+        return None
+    base = package[: len(package) - (node.level - 1)]
+    return ".".join([*base, *([node.module] if node.module else [])])
+
+
+def _package_imports(f: Path, root: Path = PACKAGE_ROOT) -> set[str]:
+    """The package modules a source file depends on through its imports, absolute or relative.
+
+    `import mjxcpg.a.b` and `from mjxcpg.a import b` (b a module) name `mjxcpg.a.b`;
+    `from mjxcpg.a import name` (name defined or re-exported by the package's `__init__`) names
+    `mjxcpg.a`, whose own imports are then followed too.
+    """
     out = set()
     for node in ast.walk(ast.parse(f.read_bytes())):
         if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE_ROOT.name}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            if node.module.split(".")[0] == PACKAGE_ROOT.name:
-                out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+            out |= {a.name for a in node.names if a.name.split(".")[0] == root.name}
+        elif isinstance(node, ast.ImportFrom):
+            module = _absolute(node, f, root)
+            if not module or module.split(".")[0] != root.name:
+                continue
+            for a in node.names:
+                sub = f"{module}.{a.name}"
+                out.add(
+                    sub
+                    if _module_file(sub, root) not in (None, _module_file(module, root))
+                    else module
+                )
     return out
 
 
-def source_files(module: str | None = None) -> list[Path]:
-    """The package files a program built in `module` (dotted name) is made from: the module and
-    every package module it imports, transitively, with the `__init__` of each package on the
-    way (their bytes; what they import is not followed, so `mjxcpg.backends` registering the
-    native backend does not tie the MJX programs to it). None: every file of the package."""
-    if module is None or _module_file(module) is None:
-        return sorted(PACKAGE_ROOT.rglob("*.py"))
-    seen: set[Path] = set()
-    todo = [module]
-    while todo:
-        f = _module_file(todo.pop())
-        if f is None or f in seen:
-            continue
-        seen.add(f)
-        todo += sorted(_package_imports(f))
-    inits = {p / "__init__.py" for f in seen for p in f.parents if p.is_relative_to(PACKAGE_ROOT)}
+def source_files(module: str | None = None, root: Path = PACKAGE_ROOT) -> list[Path]:
+    """The package files a program built in `module` is made from.
+
+    Args:
+        module: a dotted module name; None (or a name that is no module of the package): every
+            file of the package.
+        root: the package's directory (the installed package by default).
+
+    Returns:
+        The module, every package module it depends on through its imports (transitively,
+        relative imports and names re-exported by a package's `__init__` included), and the
+        `__init__` of each package on the way (their bytes), sorted.
+    """
+    if module is None or _module_file(module, root) is None:
+        return sorted(root.rglob("*.py"))
+    with SCAN_LOCK:
+        seen: set[Path] = set()
+        todo = [module]
+        while todo:
+            f = _module_file(todo.pop(), root)
+            if f is None or f in seen:
+                continue
+            seen.add(f)
+            todo += sorted(_package_imports(f, root))
+    inits = {p / "__init__.py" for f in seen for p in f.parents if p.is_relative_to(root)}
     return sorted(seen | {f for f in inits if f.is_file()})
 
 
-@cache
-def source_hash(module: str | None = None) -> str:
-    """A hash of `source_files(module)`: an edit to any of them retraces the stored programs."""
-    h = hashlib.sha256()
-    for f in source_files(module):
-        h.update(f.relative_to(PACKAGE_ROOT).as_posix().encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
+def source_hash(module: str | None = None, root: Path = PACKAGE_ROOT) -> str:
+    """A hash of `source_files(module, root)`: an edit to any of them retraces the programs.
+
+    Computed once per module and process, under `SCAN_LOCK`: threads that ask at once wait for
+    the first one's answer instead of parsing the package again.
+    """
+    with SCAN_LOCK:
+        key = (module, root)
+        if key not in _HASHES:
+            h = hashlib.sha256()
+            for f in source_files(module, root):
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+            _HASHES[key] = h.hexdigest()
+        return _HASHES[key]
 
 
 def _versions() -> str:

@@ -148,11 +148,106 @@ def test_the_mjx_programs_hash_the_modules_they_are_made_from_and_no_others():
     helpers), not BO, the CLI or the native backend: editing those keeps the stored programs."""
     root = programs.PACKAGE_ROOT
     files = {f.relative_to(root).as_posix() for f in programs.source_files("mjxcpg.backends.mjx")}
-    assert {"backends/mjx.py", "rollout.py", "cpg.py", "reward.py", "robot.py"} <= files
-    assert {"__init__.py", "backends/__init__.py", "programs.py"} <= files
-    assert not files & {"backends/native.py", "algorithms/bo.py", "cli.py", "compare.py"}
+    assert {
+        "backends/mjx.py",
+        "walk/rollout.py",
+        "walk/cpg.py",
+        "walk/reward.py",
+        "model/robot.py",
+        "runtime/programs.py",
+    } <= files
+    assert {"__init__.py", "backends/__init__.py", "walk/__init__.py"} <= files
+    assert not files & {
+        "backends/native.py",
+        "algorithms/bo/algorithm.py",
+        "cli/main.py",
+        "study/compare/__init__.py",
+    }
     every = {f.relative_to(root).as_posix() for f in programs.source_files()}
     assert files < every and programs.source_files("not.a.package.module") == sorted(
         root.rglob("*.py")
     )
     assert programs.source_hash("mjxcpg.backends.mjx") != programs.source_hash()
+
+
+def _package_copy(tmp_path):
+    import shutil
+
+    root = tmp_path / "mjxcpg"
+    shutil.copytree(programs.PACKAGE_ROOT, root, ignore=shutil.ignore_patterns("__pycache__"))
+    return root
+
+
+def test_editing_a_dependency_of_a_traced_program_changes_its_key(tmp_path):
+    """An edit to a file the MJX backend reaches through its imports changes the key; an edit
+    to a file it does not reach (BO) keeps it."""
+    root = _package_copy(tmp_path)
+    key = programs.source_hash("mjxcpg.backends.mjx", root)
+    (root / "algorithms" / "bo" / "gp.py").write_text("# edited\n")
+    assert programs.source_hash("mjxcpg.backends.mjx", root) == key  # cached: same process
+    assert programs.source_files("mjxcpg.backends.mjx", root) == sorted(
+        programs.source_files("mjxcpg.backends.mjx", root)
+    )
+    with (root / "model" / "constants.py").open("a") as f:
+        f.write("\n# edited\n")
+    fresh = tmp_path / "again"
+    (fresh).mkdir()
+    import shutil
+
+    shutil.copytree(root, fresh / "mjxcpg")
+    assert programs.source_hash("mjxcpg.backends.mjx", fresh / "mjxcpg") != key
+
+
+def test_relative_imports_and_names_re_exported_by_a_package_are_followed(tmp_path):
+    """Whatever import style a module uses, the files it depends on are in its key."""
+    root = tmp_path / "mjxcpg"
+    (root / "walk").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    (root / "walk" / "__init__.py").write_text("from mjxcpg.walk.cpg import step\n")
+    (root / "walk" / "cpg.py").write_text("from .reward import r\nstep = 1\n")
+    (root / "walk" / "reward.py").write_text("r = 2\n")
+    (root / "walk" / "unused.py").write_text("u = 3\n")
+    (root / "user.py").write_text("from mjxcpg.walk import step\n")
+    files = {f.relative_to(root).as_posix() for f in programs.source_files("mjxcpg.user", root)}
+    assert files == {"__init__.py", "user.py", "walk/__init__.py", "walk/cpg.py", "walk/reward.py"}
+
+
+def test_the_source_scan_runs_once_and_never_in_two_threads_at_once(tmp_path, monkeypatch):
+    """The parser runs under the scan lock (CPython's is not thread-safe) and once per file."""
+    import ast
+    import threading
+    import time
+
+    root = _package_copy(tmp_path)
+    real, active, peak, parsed = ast.parse, [0], [0], []
+    guard = threading.Lock()
+
+    def parse(source, *args, **kwargs):
+        with guard:
+            active[0] += 1
+            peak[0] = max(peak[0], active[0])
+        time.sleep(0.001)  # widen the window two threads would need to overlap
+        try:
+            parsed.append(source)
+            return real(source, *args, **kwargs)
+        finally:
+            with guard:
+                active[0] -= 1
+
+    monkeypatch.setattr(ast, "parse", parse)
+    keys = []
+    threads = [
+        threading.Thread(
+            target=lambda: keys.append(programs.source_hash("mjxcpg.backends.mjx", root))
+        )
+        for _ in range(8)
+    ]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert peak[0] == 1
+    assert len(set(keys)) == 1 and len(keys) == 8
+    assert (
+        len(parsed) == len(set(parsed)) <= len(programs.source_files("mjxcpg.backends.mjx", root))
+    )
