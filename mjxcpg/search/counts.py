@@ -113,7 +113,18 @@ def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict:
 
 
 def final_counts(rewards, lines=STANDARD_LINES) -> dict:
-    """Total count at each line over all rewards given (see `counts_at_lines`)."""
+    """Total count at each line over all rewards given.
+
+    Args:
+        rewards: rewards (n,), or `outcomes` records where `lines` holds `WALKING`.
+        lines: the lines to count at (default the report's standard lines and walking).
+
+    Returns:
+        {line: count} (see `counts_at_lines` for what each line counts).
+
+    Raises:
+        ValueError: `WALKING` asked of bare rewards.
+    """
     counts = counts_at_lines(rewards, lines)
     return {line: int(c[-1]) if len(c) else 0 for line, c in counts.items()}
 

@@ -161,19 +161,37 @@ def run_search(
     progress: Callable[[dict[str, Any]], None] | None = None,
     context: Mapping[str, Any] | None = None,
 ) -> History:
-    """Run `algorithm` on `objective` for exactly `budget` evaluations; returns the History.
+    """Run `algorithm` on `objective` for exactly `budget` evaluations, recording every batch.
 
-    `context`: the walk's part of the run context (`context.walk_context`); by default taken
-    from the objective's evaluator where it has one (`objective.make_objective`).
+    Each batch is asked, walked, told and written to `out_dir` before the next is asked, so a
+    run killed at any point resumes from its last whole batch.
+
+    Args:
+        algorithm: an ask/tell optimiser over the unit cube (`mjxcpg.algorithms.make`).
+        objective: unit-cube points (n, d) -> {"reward": (n,), ...} (`make_objective`).
+        budget: evaluations in all; at least the algorithm's first batch (`min_budget`).
+        seed: the run's seed (an int in [0, 2**32 - 1]); the same seed asks the same points.
+        out_dir: the run directory; created, or with `resume` an earlier run's.
+        resume: replay the run in `out_dir` (its batches re-asked and checked, not re-walked)
+            and go on to `budget`.
+        progress: called after every batch with the run's progress (done, budget, best
+            reward, counts at the lines).
+        context: the walk's part of the run context (`context.walk_context`); by default taken
+            from the objective's evaluator where it has one.
+
+    Returns:
+        The run's `History`.
+
+    Raises:
+        UsageError: a bad budget or seed, or an `out_dir` that is not empty (without `resume`).
+        ResumeMismatch: `resume` on a run recorded with other settings, or whose replayed
+            batches the algorithm asks differently.
+        RunLocked: another process holds the run directory.
     """
-    if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1:
-        raise ValueError(f"budget must be a positive integer, got {budget!r}")
-    budget = int(budget)
-    if budget < algorithm.min_budget:
-        raise ValueError(
-            f"budget {budget} is smaller than the first batch {algorithm.name!r} needs: "
-            f"minimum budget {algorithm.min_budget}"
-        )
+    from mjxcpg.algorithms import budget_fits
+
+    budget = checks.positive_int("budget", budget)
+    budget_fits(algorithm, budget)
     seed = checks.seed(seed)
     out_dir = check_out_dir(out_dir, resume)
     if context is None and hasattr(objective, "evaluator"):

@@ -60,7 +60,22 @@ def make_evaluator(
     space=None,
     cpg_start: str | None = None,
 ):
-    """The evaluator for a command's walk settings; bad settings raise before any walk."""
+    """The evaluator for a command's walk settings, checked before any walk.
+
+    Args:
+        backend: "auto", "mjx" or "native" (`validate.BACKEND_CHOICES`).
+        horizon: control steps per walk; None: `WalkConfig`'s (600, 6 s).
+        model_path: an MJCF file; None: the packaged NAO model.
+        space: the `SearchSpace`; None: the report's 10 parameters.
+        cpg_start: how the CPG starts (`constants.CPG_STARTS`); None: `WalkConfig`'s.
+
+    Returns:
+        An `Evaluator`.
+
+    Raises:
+        UsageError: an unknown backend or CPG start, or a bad horizon.
+        ModelError: a model file that is missing, broken or not the NAO.
+    """
     from mjxcpg.evaluator import Evaluator
     from mjxcpg.validate import backend as check_backend
     from mjxcpg.walk.space import SearchSpace
@@ -101,7 +116,17 @@ def walk_reward(reward, walking):
 def make_objective(evaluator, objective: str = "report") -> Callable[[np.ndarray], dict[str, Any]]:
     """The search objective: unit-cube points -> walk results, parameters in physical units.
 
-    Under `walk` the result's `reward` is the walk objective and `report_reward` the report's.
+    Args:
+        evaluator: the `Evaluator` that walks the points.
+        objective: "report" (the report's reward) or "walk" (`reward.walk_reward`).
+
+    Returns:
+        fn(u) for u (n, d) in the unit cube: the walk's result fields (`Results.as_dict`) and
+        "params", the physical parameter sets. Under "walk" its "reward" is the walk objective
+        and "report_reward" the report's. `fn.evaluator` and `fn.objective` record its making.
+
+    Raises:
+        UsageError: an unknown objective.
     """
     check_objective(objective)
 
