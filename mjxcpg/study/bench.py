@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg.runtime.host import cpu_name
+
 
 def survivors(ev_native, space, need: int = 64, most: int = 4000, seed: int = 1) -> np.ndarray:
     """Parameter sets that stand or walk for the whole horizon (found with the native backend).
@@ -42,21 +44,6 @@ def survivors(ev_native, space, need: int = 64, most: int = 4000, seed: int = 1)
     if len(keep) == 0:
         raise RuntimeError("no surviving parameter sets found for the survivor workload")
     return keep
-
-
-def cpu_name() -> str:
-    """The CPU's model name and core count: every figure the bench prints is for this CPU."""
-    import os
-
-    name = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                name = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{name}, {os.cpu_count()} cores"
 
 
 # Control steps survivors walk (natively) before their states seed the walking ceiling: past the
