@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.model import constants as C
+from mjxcpg.runtime.files import write_text
 from mjxcpg.walk.cpg import CPG_JOINTS
 
 
@@ -79,5 +80,5 @@ def naoqi_trajectory(trace, space=None) -> dict:
 def write_naoqi(trace, path: str | Path, space=None) -> Path:
     """Write the NAOqi trajectory JSON."""
     path = Path(path)
-    path.write_text(json.dumps(naoqi_trajectory(trace, space), indent=1))
+    write_text(path, json.dumps(naoqi_trajectory(trace, space), indent=1))
     return path

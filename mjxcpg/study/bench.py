@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg.runtime.files import write_text
 from mjxcpg.runtime.host import cpu_name
 
 
@@ -236,6 +237,6 @@ def run_bench(args) -> int:
     }
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"meta": meta, "rows": rows, "model_ratios": ratios}, indent=2))
+    write_text(out, json.dumps({"meta": meta, "rows": rows, "model_ratios": ratios}, indent=2))
     print(f"bench took {meta['wall_s']:.0f} s on {cpu}; wrote {out}")
     return 0

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjxcpg.runtime.files import write_text
 from mjxcpg.search.context import walk_context
 from mjxcpg.search.counts import STANDARD_LINES, WALKING, on_walking_line
 from mjxcpg.walk import gait
@@ -111,7 +112,7 @@ def run_sweep(
                 summary["render"] = f"wrote {path}"
             except RenderError as err:
                 summary["render"] = f"render skipped: {err}"
-    (out / "sweep.json").write_text(json.dumps(summary, indent=2))
+    write_text(out / "sweep.json", json.dumps(summary, indent=2))
     summary["path"] = str(out / "sweep.json")
     return summary
 
