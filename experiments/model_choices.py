@@ -7,7 +7,7 @@ batch and sharded over every host device, against `mujoco.batch` stepping the sa
 threads; physics steps per second, medians of `repeats`, the two engines timed alternately so a
 noisy machine hits both alike. Per physics step is the engines' own cost; a walk takes
 control_dt / timestep of them per control step (2 on the 0.1 model, 5 on this one), which the
-last column folds in. Writes docs/results/model_choices.json and the README table between the
+last column folds in. Writes docs/results/model_choices.json and the docs/model.md table between the
 `make_docs:model_choices` markers.
 """
 
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     from mjxcpg.runtime.devices import use_cpu_cores
 
     use_cpu_cores()
-    from make_docs import machine, save, splice, table
+    from docs_stages.common import machine, save, splice, table
 
     rows, data = [], {}
     for name, make in variants().items():

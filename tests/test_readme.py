@@ -23,3 +23,22 @@ def test_ci_runs_the_readme_test_command_verbatim():
     ci = (ROOT / ".ci" / "run").read_text()
     # CI adds -q to pip for a quieter log; everything else is the README's line
     assert test.replace("pip install -e", "pip install -q -e") in ci.splitlines()
+
+
+def test_readme_is_a_front_page_of_at_most_250_lines():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    # generated blocks live in the docs pages, not on the front page
+    assert "<!-- make_docs:" not in text
+
+
+def test_readme_and_docs_links_resolve():
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    missing = []
+    for page in pages:
+        for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+            path = target.split("#", 1)[0]
+            if path and not target.startswith(("http://", "https://")):
+                if not (page.parent / path).exists():
+                    missing.append(f"{page.name}: {target}")
+    assert missing == []

@@ -1,0 +1,20 @@
+"""Stage compare: the 10-seed comparison (experiments/report.toml) as shard processes side by
+side, then `mjxcpg show`: counts, per-run measures, rank tests, the report's claims, the figure."""
+
+from __future__ import annotations
+
+import shutil
+
+from docs_stages.common import DOCS, save, splice
+from docs_stages.comparison import comparison_text, run_comparison
+
+
+def run(fresh: bool) -> None:
+    """The docs' 10-seed comparison (experiments/report.toml)."""
+    out, wall = run_comparison("report", "experiments/report.toml", fresh)
+    shutil.copy(out / "counts.png", DOCS / "compare.png")
+    for name in ("counts", "rank_tests", "extras"):
+        shutil.copy(out / f"{name}.csv", DOCS / f"compare_{name}.csv")
+    text, data = comparison_text(out, "experiments/report.toml", wall)
+    splice("compare", text)
+    save("compare", data)
