@@ -77,9 +77,10 @@ def test_comparison_page_holds_counts_tests_figure_gaits_and_settings(made):
 
     cfg = load_config(made / "cmp")
     for line in all_lines(cfg):
-        assert f"<th>{line_label(line).replace('>', '&gt;').replace('<', '&lt;')}</th>" in text
+        label = line_label(line).replace(">", "&gt;").replace("<", "&lt;")
+        assert f'<th class="num">{label}</th>' in text
     for algo in ("random", "ga"):
-        assert f'<td>{algo}</td><td class="n">60</td><td class="n">2</td>' in text
+        assert f'<td>{algo}</td><td class="num">60</td><td class="num">2</td>' in text
     assert "per seed:" in text  # the seeds' counts behind each median
     assert "Holm-adjusted" in text and "random search finds more than the GA" in text
     meta = json.loads((made / "cmp" / "ga" / "seed_0" / "meta.json").read_text())
@@ -118,7 +119,11 @@ def test_without_opengl_the_page_says_so_and_holds_the_rest(made, tmp_path, monk
     from mjxcpg.report.page import make_report
 
     why = "offscreen rendering is unavailable (MUJOCO_GL='none'): no GL backend loads"
-    monkeypatch.setattr(render, "_unavailable", why)
+
+    def unavailable(model=None):
+        raise render.RenderError(why)
+
+    monkeypatch.setattr(render, "check_available", unavailable)  # the check the report runs
     result = make_report([made / "cmp"], tmp_path / "r.html")
     text = result.path.read_text()
     assert result.notice == why and result.animated == 0 and result.gaits == 6
