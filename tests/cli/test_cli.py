@@ -202,3 +202,77 @@ def test_a_run_records_the_model_file_that_walked_it(tmp_path, capsys, model):
     assert main([*args, "--backend", "native", "--horizon", "5", "--option", "batch_size=5"]) == 0
     assert History.load(out).meta["model"] == model_identity(path)
     assert model_identity(C.ASSET_DIR / "nao.xml") != model_identity(C.ASSET_DIR / "nao_v1.xml")
+
+
+def test_importing_the_cli_starts_neither_jax_nor_mujoco():
+    """The CLI sets XLA's device flags and MuJoCo's GL backend before either is imported."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, mjxcpg.cli.main, mjxcpg.cli.parser; "
+        "print('jax' in sys.modules, 'mujoco' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (["sweep", "-n", "0"], "sweep: argument -n: must be a positive integer, got 0"),
+        (["sweep", "-n", "x"], "sweep: argument -n: expected an integer, got 'x'"),
+        (
+            ["sweep", "--seed", "-1"],
+            "sweep: argument --seed: must be an integer in [0, 4294967295], got -1",
+        ),
+        (
+            ["robustness", "r", "--line", "inf"],
+            "robustness: argument --line: must be finite, got 'inf'",
+        ),
+        (
+            ["robustness", "r", "--line", "x"],
+            "robustness: argument --line: expected a number, got 'x'",
+        ),
+        (["bench", "--sizes", "4,0"], "bench: argument --sizes: must be a positive integer, got 0"),
+        (
+            ["bench", "--sizes", "4,"],
+            "bench: argument --sizes: expected comma-separated positive integers, got '4,'",
+        ),
+        (
+            ["bench", "--backends", "mjx,mjx"],
+            "bench: argument --backends: a name is given twice in 'mjx,mjx'",
+        ),
+        (
+            ["sweep", "--objective", "x"],
+            "sweep: argument --objective: unknown objective 'x'; choose one of report, walk",
+        ),
+    ],
+)
+def test_argument_types_say_what_the_library_checks_say(capsys, argv, line):
+    """A bad value is one line naming the argument, its check's own message after it."""
+    assert main(argv) == 2
+    assert capsys.readouterr().err == f"mjxcpg: error: {line}\n"
+
+
+def test_argument_types_share_the_library_checks():
+    """The parser's messages are `mjxcpg.validate`'s, less the name argparse gives instead."""
+    from mjxcpg import validate
+    from mjxcpg.cli.main import build_parser
+    from mjxcpg.errors import UsageError
+
+    for check, argv in [
+        (lambda: validate.positive_int("--trials", 0), ["robustness", "r", "--trials", "0"]),
+        (lambda: validate.seed(2**32, "--seed"), ["robustness", "r", "--seed", str(2**32)]),
+        (lambda: validate.finite("--line", "nan"), ["robustness", "r", "--line", "nan"]),
+    ]:
+        with pytest.raises(UsageError) as library:
+            check()
+        with pytest.raises(UsageError) as cli:
+            build_parser().parse_args(argv)
+        flag = argv[2]
+        assert str(cli.value) == f"robustness: argument {flag}: " + str(library.value).removeprefix(
+            f"{flag} "
+        )
+    args = build_parser().parse_args(["robustness", "r", "--line", "0.5", "--seed", "7"])
+    assert (args.line, args.seed, args.trials) == (0.5, 7, 16)

@@ -1,0 +1,247 @@
+"""The commands that run searches and read their results: search, compare, show, bench, table,
+report; and what every command shares (exit codes, notes on stderr, the evaluator).
+
+Each `cmd_*` takes the parsed arguments, checks everything before any work starts, and returns
+the exit code. Modules that import JAX or MuJoCo are imported inside the command that needs
+them, so that importing the CLI starts neither (see `cli.main`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from mjxcpg import validate
+from mjxcpg.errors import UsageError
+from mjxcpg.export import optuna as studies
+from mjxcpg.report.page import make_report
+from mjxcpg.search.counts import STANDARD_LINES, WALKING, final_counts, short_label
+from mjxcpg.search.history import History
+from mjxcpg.search.objective import check_model, make_evaluator, make_objective
+from mjxcpg.study import bench
+from mjxcpg.study.compare import (
+    CompareConfig,
+    Shard,
+    check,
+    format_extras,
+    format_table,
+    format_tests,
+    run_compare,
+    run_outcomes,
+    show,
+)
+
+EXIT_OK, EXIT_NOTHING, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def say(*lines: str) -> None:
+    """Progress and file notes go to stderr, so stdout carries only results (--json)."""
+    for line in lines:
+        print(line, file=sys.stderr, flush=True)
+
+
+def evaluator(args, space=None):
+    """The evaluator the arguments name: backend, horizon, model, CPG start."""
+    return make_evaluator(args.backend, args.horizon, args.model, space, args.cpg_start)
+
+
+# ------------------------------------------------------------------ search
+def _options(pairs: list[str] | None) -> dict:
+    """--option KEY=VALUE pairs; values are read as JSON where they parse (numbers, true)."""
+    out = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise UsageError(f"--option expects KEY=VALUE, got {pair!r}")
+        if key in out:
+            raise UsageError(f"--option {key} is given twice")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def _counts_text(counts: dict) -> str:
+    """The counts at each line, one short label and number each."""
+    return "  ".join(f"{short_label(line)} {n:4d}" for line, n in counts.items())
+
+
+def _print_progress(p: dict) -> None:
+    """One line on stderr per finished batch of a search."""
+    tag = " (replayed from disk)" if p["replayed"] else ""
+    say(
+        f"[{p['algorithm']}] {p['done']:5d}/{p['budget']}  best {p['best_reward']:+.3f}  "
+        f"{_counts_text(p['counts'])}  batch {p['wall_time']:.1f} s{tag}"
+    )
+
+
+def cmd_search(args) -> int:
+    """mjxcpg search: run one algorithm against the walk into a run directory."""
+    from mjxcpg.algorithms import budget_fits
+    from mjxcpg.algorithms import build as algorithm
+    from mjxcpg.search.loop import check_out_dir, run_search
+    from mjxcpg.walk.space import SearchSpace
+
+    space = SearchSpace.default()
+    algo = algorithm(args.algo, space.dim, _options(args.option))
+    budget_fits(algo, args.budget)
+    check_out_dir(args.out, args.resume)
+    if args.resume and (args.out / "meta.json").exists():
+        History.load(args.out)  # a damaged or edited run is refused before the model loads
+    check_model(args.model)
+    ev = evaluator(args, space)
+    try:
+        history = run_search(
+            algo,
+            make_objective(ev, args.objective),
+            args.budget,
+            args.seed,
+            args.out,
+            resume=args.resume,
+            progress=_print_progress,
+        )
+    except KeyboardInterrupt:
+        say(f"interrupted: every finished batch is in {args.out}; rerun with --resume")
+        return EXIT_INTERRUPTED
+    counts = final_counts(run_outcomes(history), (*STANDARD_LINES, WALKING))
+    print(
+        f"{args.algo}: {history.n} evaluations, best {history['reward_told'].max():+.3f}; "
+        f"{_counts_text(counts)}  ({args.out})"
+    )
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------ compare, show
+def _print_shown(shown) -> None:
+    """A comparison's tables on stdout; what was left out, and the files written."""
+    for d in shown.damaged:
+        say(f"left out damaged run {d}")
+    for m in shown.missing:
+        say(f"not finished: {m}")
+    print(format_table(shown.rows, shown.cfg))
+    extras = format_extras(shown.extras, shown.cfg)
+    if extras:
+        print()
+        print(extras)
+    tests = format_tests(shown.tests, shown.cfg)
+    if tests:
+        print()
+        print(tests)
+    print("wrote " + ", ".join(str(p) for p in shown.paths))
+
+
+def _compare_config(args) -> CompareConfig:
+    """The --config file's settings (else the report's), overridden by the flags given."""
+    base = CompareConfig.from_toml(args.config) if args.config else CompareConfig()
+    over = {
+        k: v
+        for k, v in {
+            "algos": tuple(args.algos) if args.algos is not None else None,
+            "budget": args.budget,
+            "seeds": args.seeds,
+            "backend": args.backend,
+            "horizon": args.horizon,
+            "model": str(args.model) if args.model is not None else None,
+            "cpg_start": args.cpg_start,
+            "objective": args.objective,
+        }.items()
+        if v is not None
+    }
+    return CompareConfig(**{**base.to_dict(), **over})
+
+
+def cmd_compare(args) -> int:
+    """mjxcpg compare: the report's comparison, algorithms x seeds."""
+    shard = Shard.parse(args.shard) if args.shard is not None else Shard()
+    cfg = _compare_config(args)
+    check(cfg, args.out, args.resume, shard)
+    try:
+        shown = run_compare(cfg, args.out, resume=args.resume, shard=shard)
+    except KeyboardInterrupt:
+        say(
+            ("\n" if sys.stderr.isatty() else "")  # a terminal's status line ends first
+            + f"interrupted: every finished batch is in {args.out}; "
+            "rerun the same command with --resume to carry on"
+        )
+        return EXIT_INTERRUPTED
+    _print_shown(shown)
+    return EXIT_OK
+
+
+def cmd_show(args) -> int:
+    """mjxcpg show: reprint a comparison's tables (merging shards)."""
+    _print_shown(show(args.dir, skip_damaged=args.skip_damaged, out=args.out))
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------ bench, table, report
+def cmd_bench(args) -> int:
+    """mjxcpg bench: rollouts per second of each backend."""
+    bad = [b for b in args.backends if b not in validate.BACKENDS]
+    if bad:
+        raise UsageError(f"--backends: unknown backend(s) {bad}; choose among {validate.BACKENDS}")
+    out = Path(args.out)
+    if not out.parent.exists():  # bench makes its directory (runs/ on a fresh clone)
+        validate.new_dir(out.parent, "--out directory")
+    else:
+        validate.out_file(out, "--out file")
+    for m in args.model or []:
+        check_model(m)
+    sizes = args.sizes or list(bench.LONG_SIZES if args.long else bench.SHORT_SIZES)
+    repeats = args.repeats or (bench.LONG_REPEATS if args.long else bench.SHORT_REPEATS)
+    # bench.run_bench reads its arguments as the command line gave them.
+    ns = argparse.Namespace(
+        sizes=",".join(map(str, sizes)),
+        backends=",".join(args.backends),
+        repeats=repeats,
+        out=out,
+        models=args.model,
+    )
+    return bench.run_bench(ns)
+
+
+def cmd_table(args) -> int:
+    """mjxcpg table: every evaluation as CSV/Parquet, or Optuna storage."""
+    from mjxcpg.export import table
+
+    out = table.check_out(args.out)
+    if studies.is_storage(out):  # Optuna storage: one study per run, for optuna-dashboard
+        done = studies.write(table.load_runs(args.source), out, progress=say)
+        say(
+            f"wrote {out} ({done.trials} evaluations, {len(done.studies)} "
+            f"{'study' if len(done.studies) == 1 else 'studies'}); "
+            f"view it with: optuna-dashboard {studies.storage_url(out)}"
+        )
+        return EXIT_OK
+    cols = table.collect(args.source)
+    n = len(next(iter(cols.values())))
+    say(f"wrote {table.write(cols, out)} ({n} evaluations)")
+    return EXIT_OK
+
+
+def cmd_report(args) -> int:
+    """mjxcpg report: one self-contained HTML page of a comparison or run."""
+    made = make_report(
+        args.dir,
+        args.out,
+        gaits=args.gaits,
+        animations=not args.no_animations,
+        skip_damaged=args.skip_damaged,
+        model=args.model,
+        progress=say,
+    )
+    for d in made.damaged:
+        say(f"left out damaged run {d}")
+    for m in made.missing:
+        say(f"not finished: {m}")
+    if made.notice:
+        say(f"no animations: {made.notice}")
+    size = made.path.stat().st_size / 1e6
+    say(
+        f"wrote {made.path} ({size:.1f} MB; {made.gaits} gaits, {made.animated} animated; "
+        f"{made.seconds:.0f} s)"
+    )
+    return EXIT_OK
