@@ -93,7 +93,7 @@ def display():
 COUNTING = """
 import sys, time
 import mujoco.viewer
-from mjxcpg import cli
+from mjxcpg.cli.main import main
 
 launch, synced = mujoco.viewer.launch_passive, []
 
@@ -107,7 +107,7 @@ def counting(*args, **kwargs):
     return handle
 
 mujoco.viewer.launch_passive = counting
-code = cli.main(sys.argv[1:])
+code = main(sys.argv[1:])
 print("synced", len(synced), synced[-1] - synced[0] if synced else 0.0)
 sys.exit(code)
 """
@@ -138,7 +138,7 @@ def test_ctrl_c_closes_the_viewer_with_exit_code_130(display):
     # ignores SIGINT, and its children inherit that. No limit: it runs until Ctrl-C.
     script = (
         "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-        "from mjxcpg.cli import main; sys.exit(main())"
+        "from mjxcpg.cli.main import main; sys.exit(main())"
     )
     proc = subprocess.Popen(
         [sys.executable, "-u", "-c", script, *WALK, "--view"],
