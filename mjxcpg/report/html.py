@@ -63,25 +63,3 @@ def bare_table(rows: Sequence[Sequence]) -> str:
 
 
 _BODY_CELL = re.compile(r"<td([^>]*)>")
-
-
-def with_titles(markup: str, titles: Sequence[Sequence[str]]) -> str:
-    """`Table.html` markup with a hover note on its body cells: `titles` holds one string per
-    body cell, row by row ("" for none), and each non-empty one becomes its cell's `title`.
-
-    Raises:
-        ValueError: `titles` does not have one entry per body cell.
-    """
-    head, sep, body = markup.partition("<tbody>")
-    flat = [t for row in titles for t in row]
-    found = len(_BODY_CELL.findall(body))
-    if not sep or found != len(flat):
-        raise ValueError(f"{len(flat)} titles for a table of {found} body cells")
-    it = iter(flat)
-
-    def add(m: re.Match) -> str:
-        """The cell's opening tag, with the next note as its title where there is one."""
-        t = next(it)
-        return f'<td{m.group(1)} title="{escape(t)}">' if t else m.group(0)
-
-    return head + sep + _BODY_CELL.sub(add, body)

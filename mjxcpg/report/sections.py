@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from mjxcpg.report.data import Source, recorded_model
-from mjxcpg.report.html import escape, text_table, with_titles
+from mjxcpg.report.html import escape, text_table
 from mjxcpg.study.tables import Table
 
 
@@ -109,7 +109,7 @@ def counts_html(shown) -> str:
         if any(r["seeds"] > 1 for r in rows)
         else "<p>Cells: the count within the first <i>evaluations</i> (one seed).</p>"
     )
-    return with_titles(Table(head, body).html(), titles) + note
+    return Table(head, body, titles=titles).html() + note
 
 
 def extras_html(shown) -> str:
@@ -148,7 +148,7 @@ def extras_html(shown) -> str:
     head = ["algorithm", *(k.replace("_", " ") for k in keys)]
     return (
         "<h3>What a count cannot show</h3>"
-        + with_titles(Table(head, body).html(), titles)
+        + Table(head, body, titles=titles).html()
         + f"<p>distinct walking: walking sets &ge; 0.07 thinned greedily, best first, to "
         f"{DISTINCT_RADIUS:g} apart in the unit cube; repeats: evaluations within {REPEAT_TOL:g} "
         "of an earlier one (median [IQR] over seeds where there are several).</p>"
@@ -178,7 +178,7 @@ def _test_matrix(tests: list[dict], line, algos) -> str:
                 )
         body.append([a, *cells])
         titles.append(["", *notes])
-    return with_titles(Table(["row > column", *names], body).html(), titles)
+    return Table(["row > column", *names], body, titles=titles).html()
 
 
 def _claims_html(tests: list[dict], lines: list) -> str:

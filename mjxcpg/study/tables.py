@@ -24,9 +24,12 @@ class Table:
         title: a line above the table (text, Markdown) or its caption (HTML); "" for none.
         note: a line below the table; "" for none.
         align: "l" or "r" per column; by default the first column left, the others right.
+        titles: hover notes for the HTML body cells, one string per cell row by row ("" for
+            none): what a cell summarises (per-seed counts behind a median, a raw p-value).
 
     Raises:
-        ValueError: a row whose length differs from the header's, or an alignment not "l"/"r".
+        ValueError: a row whose length differs from the header's, an alignment not "l"/"r",
+            or titles not shaped like the rows.
     """
 
     columns: Sequence[str]
@@ -34,6 +37,7 @@ class Table:
     title: str = ""
     note: str = ""
     align: Sequence[str] = field(default=())
+    titles: Sequence[Sequence[str]] = field(default=())
 
     def __post_init__(self):
         object.__setattr__(self, "columns", tuple(str(c) for c in self.columns))
@@ -46,6 +50,10 @@ class Table:
         if len(align) != n or set(align) - {"l", "r"}:
             raise ValueError(f"align must be 'l' or 'r' per column ({n}), got {self.align!r}")
         object.__setattr__(self, "align", align)
+        titles = tuple(tuple(str(c) for c in r) for r in self.titles)
+        if titles and [len(r) for r in titles] != [len(r) for r in self.rows]:
+            raise ValueError("titles must hold one note per body cell, row by row")
+        object.__setattr__(self, "titles", titles or tuple(("",) * n for _ in self.rows))
 
     def text(self, gap: int = 2) -> str:
         """Fixed-width text: the title, the header, a rule, the rows, the note."""
@@ -86,18 +94,26 @@ class Table:
         esc = html.escape
         attr = f' class="{esc(cls)}"' if cls else ""
 
-        def cells(tag: str, row) -> str:
-            return "".join(
-                f'<{tag} class="num">{esc(c)}</{tag}>' if a == "r" else f"<{tag}>{esc(c)}</{tag}>"
-                for c, a in zip(row, self.align, strict=True)
-            )
+        def cells(tag: str, row, notes=None) -> str:
+            notes = notes or ("",) * len(row)
+            out = []
+            for c, a, note in zip(row, self.align, notes, strict=True):
+                attrs = (' class="num"' if a == "r" else "") + (
+                    f' title="{esc(note)}"' if note else ""
+                )
+                out.append(f"<{tag}{attrs}>{esc(c)}</{tag}>")
+            return "".join(out)
 
         out = [f"<table{attr}>"]
         if self.title:
             out.append(f"<caption>{esc(self.title)}</caption>")
         out.append(f"<thead><tr>{cells('th', self.columns)}</tr></thead>")
         out.append(
-            "<tbody>" + "".join(f"<tr>{cells('td', r)}</tr>" for r in self.rows) + "</tbody>"
+            "<tbody>"
+            + "".join(
+                f"<tr>{cells('td', r, n)}</tr>" for r, n in zip(self.rows, self.titles, strict=True)
+            )
+            + "</tbody>"
         )
         out.append("</table>")
         if self.note:

@@ -4,7 +4,7 @@ import io
 import sys
 
 from mjxcpg.cli.main import main
-from mjxcpg.study.compare import _Progress
+from mjxcpg.study.compare import Progress
 
 
 class _Terminal(io.StringIO):
@@ -21,7 +21,7 @@ def _update(done: int) -> dict:
 
 def _meter(stream, monkeypatch) -> str:
     monkeypatch.setattr(sys, "stderr", stream)
-    meter = _Progress(["random"], budget=10)
+    meter = Progress(["random"], budget=10)
     meter.start_run(seed=0)
     meter(_update(5))
     meter(_update(10))

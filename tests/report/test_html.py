@@ -5,23 +5,26 @@ from __future__ import annotations
 
 import pytest
 
-from mjxcpg.report.html import CSS, bare_table, escape, text_table, with_titles
+from mjxcpg.report.html import CSS, bare_table, escape, text_table
 from mjxcpg.study.tables import Table
 
 
-def test_with_titles_puts_each_note_on_its_body_cell_and_leaves_the_rest():
-    table = Table(["algorithm", "count"], [["a", "1"], ["b<", "2"]])
-    out = with_titles(table.html(), [["", "per seed: 1 0"], ["", 'say "2"']])
+def test_table_titles_put_each_note_on_its_body_cell_and_leave_the_rest():
+    table = Table(
+        ["algorithm", "count"],
+        [["a", "1"], ["b<", "2"]],
+        titles=[["", "per seed: 1 0"], ["", 'say "2"']],
+    )
+    out = table.html()
     assert '<td class="num" title="per seed: 1 0">1</td>' in out
     assert '<td class="num" title="say &quot;2&quot;">2</td>' in out
     assert "<td>a</td>" in out and "<td>b&lt;</td>" in out
     assert out.count("title=") == 2 and "<th>algorithm</th>" in out
 
 
-def test_with_titles_needs_one_note_per_body_cell():
-    table = Table(["x", "y"], [["1", "2"]])
-    with pytest.raises(ValueError, match="1 titles for a table of 2 body cells"):
-        with_titles(table.html(), [["only one"]])
+def test_table_titles_need_one_note_per_body_cell():
+    with pytest.raises(ValueError, match="one note per body cell"):
+        Table(["x", "y"], [["1", "2"]], titles=[["only one"]])
 
 
 def test_text_tables_align_left_and_bare_tables_have_no_header():

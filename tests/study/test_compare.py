@@ -304,3 +304,27 @@ def test_show_refuses_a_run_found_twice_with_different_results(tmp_path, evaluat
     shutil.copytree(tmp_path / "a" / "random" / "seed_1", tmp_path / "b" / "random" / "seed_0")
     with pytest.raises(HistoryError, match="random seed 1, not random seed 0"):
         show([tmp_path / "a", tmp_path / "b"], out=tmp_path / "m")
+
+
+def test_the_text_tables_come_from_one_table_model_with_medians_aligned():
+    from mjxcpg.search.counts import outcomes
+    from mjxcpg.study.compare import count_table, counts_table, rank_tests, tests_tables
+
+    rng = np.random.default_rng(0)
+    cfg = CompareConfig(algos=("random", "ga"), seeds=3, budget=400, checkpoints=[100, 400])
+    rewards = {
+        a: [outcomes(rng.normal(k * 0.05, 0.1, 400), rng.random(400) < 0.5) for _ in range(3)]
+        for k, a in enumerate(cfg.algos)
+    }
+    rows = count_table(rewards, cfg)
+    table = counts_table(rows, cfg)
+    assert table.columns[:3] == ("algorithm", "evals", "seeds") and len(table.rows) == 4
+    assert format_table(rows, cfg) == table.text()
+    lines = format_table(rows, cfg).splitlines()
+    assert lines[-1] == "cells: median [25th, 75th percentile] over seeds"
+    body = lines[2:-1]
+    assert len({ln.index(".") for ln in body}) == 1  # a column's medians share their point
+    tests = rank_tests(rewards, cfg)
+    matrices = tests_tables(tests, cfg)
+    assert [t.columns for _, t in matrices] == [("", "random", "ga")] * 4
+    assert all(t.rows[0][1] == "-" and t.rows[1][2] == "-" for _, t in matrices)

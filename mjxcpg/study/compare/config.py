@@ -1,0 +1,322 @@
+"""A comparison's settings: `CompareConfig` (from TOML, to and from config.json), the run
+layout (`run_dir`), shards (`Shard`) and the list of runs each makes."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from mjxcpg.errors import RunError, UsageError
+from mjxcpg.search.counts import STANDARD_LINES, WALKING
+
+__all__ = [
+    "CONFIG_FILE",
+    "CompareConfig",
+    "Shard",
+    "all_lines",
+    "all_runs",
+    "check_same_config",
+    "load_config",
+    "run_dir",
+    "shard_runs",
+]
+
+CONFIG_FILE = "config.json"
+
+
+@dataclass
+class CompareConfig:
+    """Everything that decides a comparison's results.
+
+    Args:
+        algos: the algorithms compared (names in `algorithms.ALGORITHMS`), or a comma-separated
+            string of them.
+        budget: evaluations per run.
+        seeds: independent repetitions per algorithm, seeds 0 .. seeds-1.
+        backend: the simulation backend (`validate.backend`).
+        horizon: control steps per walk; None: the walk's default (`rollout.WalkConfig`).
+        model: an MJCF file; None: the packaged NAO model.
+        cpg_start: how the CPG starts (`cpg.CPG_STARTS`); None: the walk's default.
+        objective: what the searches maximise (`objective.OBJECTIVES`).
+        checkpoints: evaluations at which counts are tabulated; those past the budget are
+            dropped (the budget itself if none is left).
+        lines: the reward lines counted (the walking line is always added, `all_lines`).
+        options: per algorithm, options passed to its constructor.
+
+    Raises:
+        UsageError: an unknown or repeated algorithm, a bad number, objective, backend or
+            cpg_start, or options for an algorithm not compared.
+    """
+
+    algos: tuple[str, ...] = ("random", "ga", "bo")
+    budget: int = 1200
+    seeds: int = 1  # independent repetitions, seeds 0 .. seeds-1
+    backend: str = "auto"
+    horizon: int | None = None  # control steps; None: the walk's default (rollout.WalkConfig)
+    model: str | None = None  # an MJCF file; None: the packaged NAO model
+    cpg_start: str | None = None  # how the CPG starts (cpg.CPG_STARTS); None: the walk's default
+    objective: str = "report"  # what the searches maximise (objective.OBJECTIVES)
+    checkpoints: tuple[int, ...] = (300, 600, 900, 1200)
+    lines: tuple[float, ...] = STANDARD_LINES
+    options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
+
+    def __post_init__(self):
+        from mjxcpg.search.objective import check_objective, default_walk
+        from mjxcpg.validate import backend, positive_int
+
+        self._check_algos()
+        if self.horizon is None:
+            self.horizon = default_walk().horizon
+        for name in ("budget", "seeds", "horizon"):
+            positive_int(name, getattr(self, name))
+        if self.seeds - 1 > 2**32 - 1:
+            raise UsageError(f"seeds must be at most {2**32}, got {self.seeds}")
+        check_objective(self.objective)
+        backend(self.backend)
+        if self.model is not None:
+            self.model = str(self.model)
+        if self.cpg_start is not None:
+            from mjxcpg.walk.cpg import CPG_STARTS
+
+            if self.cpg_start not in CPG_STARTS:
+                raise UsageError(
+                    f"unknown cpg_start {self.cpg_start!r}; choose one of {CPG_STARTS}"
+                )
+        if not isinstance(self.checkpoints, list | tuple):
+            raise UsageError(f"checkpoints must be a list of evaluations, got {self.checkpoints!r}")
+        for c in self.checkpoints:
+            positive_int("a checkpoint", c)
+        self.checkpoints = tuple(c for c in self.checkpoints if c <= self.budget) or (self.budget,)
+        if not isinstance(self.lines, list | tuple) or not self.lines:
+            raise UsageError(f"lines must be a non-empty list of rewards, got {self.lines!r}")
+        for x in self.lines:
+            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                raise UsageError(f"a line must be a finite reward, got {x!r}")
+        self.lines = tuple(float(x) for x in self.lines)
+        self._check_options()
+
+    def _check_algos(self) -> None:
+        """Normalise `algos` to a tuple of known, distinct names."""
+        from mjxcpg.algorithms import ALGORITHMS
+
+        if isinstance(self.algos, str):
+            self.algos = tuple(a for a in self.algos.split(",") if a)
+        if not isinstance(self.algos, list | tuple) or not self.algos:
+            raise UsageError(
+                f"algos must name at least one algorithm; valid names: {', '.join(ALGORITHMS)}"
+            )
+        self.algos = tuple(self.algos)
+        unknown = [a for a in self.algos if a not in ALGORITHMS]
+        if unknown:
+            raise UsageError(
+                f"unknown algorithm(s) {unknown}; valid names: {', '.join(sorted(ALGORITHMS))}"
+            )
+        if len(set(self.algos)) != len(self.algos):
+            raise UsageError(f"algos names an algorithm twice: {list(self.algos)}")
+
+    def _check_options(self) -> None:
+        """`options` maps compared algorithms to option tables."""
+        if not isinstance(self.options, dict) or not all(
+            isinstance(v, dict) for v in self.options.values()
+        ):
+            raise UsageError(
+                f"options must map algorithm -> {{option: value}}, got {self.options!r}"
+            )
+        bad = set(self.options) - set(self.algos)
+        if bad:
+            raise UsageError(f"options given for algorithms not compared: {sorted(bad)}")
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> CompareConfig:
+        """Settings from a TOML file.
+
+        Args:
+            path: the TOML file (`experiments/report.toml`, say).
+
+        Returns:
+            The settings.
+
+        Raises:
+            UsageError: the file is missing, is not TOML, has unknown keys (named) or bad values.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise UsageError(f"config file not found: {path}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+            raise UsageError(f"{path} is not valid TOML: {err}") from None
+        return cls.from_dict(data, str(path))
+
+    @classmethod
+    def from_dict(cls, data, where: str = "settings") -> CompareConfig:
+        """Settings from a mapping (TOML, config.json).
+
+        Args:
+            data: the settings by field name.
+            where: what the mapping came from, for error messages.
+
+        Returns:
+            The settings.
+
+        Raises:
+            UsageError: `data` is not a mapping, has unknown keys (named) or bad values.
+        """
+        if not isinstance(data, dict):
+            raise UsageError(f"{where}: expected a table of settings, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise UsageError(f"{where}: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        try:
+            return cls(**data)
+        except UsageError as err:
+            raise UsageError(f"{where}: {err}") from None
+
+    def to_dict(self) -> dict:
+        """The settings as plain JSON types, as config.json holds them."""
+        return json.loads(json.dumps(asdict(self)))
+
+
+def run_dir(out: Path, algo: str, seed: int) -> Path:
+    """Where one algorithm's run for one seed lives.
+
+    Args:
+        out: the comparison directory.
+        algo: the algorithm's name.
+        seed: the run's seed.
+
+    Returns:
+        `out/<algo>/seed_<seed>`.
+    """
+    return Path(out) / algo / f"seed_{seed}"
+
+
+def load_config(out: str | Path) -> CompareConfig:
+    """The settings of the comparison in `out` (its config.json).
+
+    Args:
+        out: the comparison directory.
+
+    Returns:
+        The settings.
+
+    Raises:
+        RunError: `out` is not a directory, holds no config.json, or it is damaged.
+    """
+    out = Path(out)
+    if not out.is_dir():
+        why = "it is a file" if out.exists() else "it does not exist"
+        raise RunError(f"{out} is not a comparison directory ({why})")
+    path = out / CONFIG_FILE
+    if not path.is_file():
+        raise RunError(f"{out} holds no comparison ({CONFIG_FILE} missing)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise RunError(f"{path} is damaged: {err}") from None
+    try:
+        return CompareConfig.from_dict(data, str(path))
+    except UsageError as err:
+        raise RunError(f"{path} is damaged: {err}") from None
+
+
+def check_same_config(cfg: CompareConfig, out: Path) -> None:
+    """Refuse a comparison directory whose saved settings differ from `cfg`.
+
+    Args:
+        cfg: the settings given.
+        out: the comparison directory.
+
+    Raises:
+        RunError: `out` holds no readable settings, or other ones (every difference named).
+    """
+    saved = load_config(out).to_dict()
+    given = cfg.to_dict()
+    if saved != given:
+        diff = [
+            f"{k}: saved {saved.get(k)!r}, given {given.get(k)!r}"
+            for k in sorted(given)
+            if saved.get(k) != given.get(k)
+        ]
+        raise RunError(
+            f"cannot use {out}, it holds a comparison of other settings: " + "; ".join(diff)
+        )
+
+
+@dataclass(frozen=True)
+class Shard:
+    """Shard `k` of `n` of a comparison's runs; `Shard(1, 1)` is all of them.
+
+    Args:
+        k: which shard, 1 <= k <= n.
+        n: how many shards.
+
+    Raises:
+        UsageError: `k` or `n` not an int, or not 1 <= k <= n.
+    """
+
+    k: int = 1
+    n: int = 1
+
+    def __post_init__(self):
+        for name in ("k", "n"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise UsageError(f"shard {name} must be an int, got {v!r}")
+        if not 1 <= self.k <= self.n:
+            raise UsageError(f"shard K/N needs 1 <= K <= N, got {self.k}/{self.n}")
+
+    @classmethod
+    def parse(cls, text: str) -> Shard:
+        """The shard `"K/N"` as given on the command line, e.g. `--shard 2/8`.
+
+        Raises:
+            UsageError: not two whole numbers K/N with 1 <= K <= N.
+        """
+        parts = str(text).split("/")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise UsageError(f"--shard must be K/N with whole numbers, e.g. 2/8; got {text!r}")
+        return cls(int(parts[0]), int(parts[1]))
+
+    @property
+    def whole(self) -> bool:
+        """Whether this shard is the whole comparison (N = 1)."""
+        return self.n == 1
+
+    def __str__(self) -> str:
+        return f"{self.k}/{self.n}"
+
+
+def all_runs(cfg: CompareConfig) -> list[tuple[str, int]]:
+    """Every (algorithm, seed) run of the comparison, seed by seed, in the order they are run."""
+    return [(algo, seed) for seed in range(cfg.seeds) for algo in cfg.algos]
+
+
+def shard_runs(cfg: CompareConfig, shard: Shard) -> list[tuple[str, int]]:
+    """The runs shard `shard` makes: (algorithm i, seed s) belongs to shard (i + s) mod N + 1.
+
+    The diagonal assignment spreads every algorithm over the shards (a shard per algorithm
+    would leave the fast ones idle while BO's shard runs), and depends only on the settings,
+    so any process computes the same split without talking to the others.
+
+    Args:
+        cfg: the comparison's settings.
+        shard: which shard.
+
+    Returns:
+        The shard's (algorithm, seed) runs, in the order of `all_runs`.
+    """
+    return [
+        (algo, seed)
+        for algo, seed in all_runs(cfg)
+        if (cfg.algos.index(algo) + seed) % shard.n == shard.k - 1
+    ]
+
+
+def all_lines(cfg: CompareConfig) -> tuple:
+    """The lines every count table, test and figure shows: the configured ones and walking."""
+    return (*cfg.lines, WALKING)

@@ -1,0 +1,335 @@
+"""A comparison's results: the runs' rewards and outcomes read back (shards merged), the extra
+measures per run (distinct gaits, repeats, transfers, and the transfer check that makes them),
+the count table and the rank tests."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mjxcpg.errors import HistoryError, RunError
+from mjxcpg.search.counts import final_counts, outcomes
+from mjxcpg.study.compare.config import CompareConfig, all_lines, all_runs, run_dir
+
+__all__ = [
+    "CLAIMS",
+    "TESTED_EXTRAS",
+    "check_transfers",
+    "count_table",
+    "extra_tests",
+    "extras_rows",
+    "load_rewards",
+    "native_evaluator",
+    "rank_tests",
+    "run_extras",
+    "run_outcomes",
+]
+
+# The report's claims, each a one-sided rank test "A finds more than B" (a row of rank_tests),
+# tested on the report's lines and on walks (`show`, the report page, the README).
+CLAIMS = (
+    ("BO finds more than random search", "bo", "random"),
+    ("BO finds more than the GA", "bo", "ga"),
+    ("random search finds more than the GA (the GA weakest)", "random", "ga"),
+)
+
+# Per-run measures beside the counts (`run_extras`), each tested like a count line (more is
+# better): distinct walking gaits, and those of them that transfer (`transfer.py`).
+TESTED_EXTRAS = {
+    "distinct_walking": "distinct walking gaits",
+    "transfers": "transferring gaits (walk on >= 80 % of the floor panel)",
+}
+
+# The columns of extras.csv after algorithm, run and evaluations, in order.
+_EXTRAS_COLUMNS = ("distinct_walking", "repeats", "transfers", "transfer_checked",
+                   "transfer_walks", "transfer_seconds")  # fmt: skip
+
+
+def run_outcomes(history) -> np.ndarray:
+    """A run's outcome records (`counts.outcomes`): reward and walking per evaluation.
+
+    Args:
+        history: the run's `History`.
+
+    Returns:
+        The outcome records, one per evaluation (walking all False where the run has none).
+    """
+    walking = history["walking"] if "walking" in history.field_names else None
+    return outcomes(history.reward, walking)
+
+
+def run_extras(history, budget: int, path: Path | None = None) -> dict:
+    """What a count cannot show, in a run's first `budget` evaluations.
+
+    Args:
+        history: the run's `History`.
+        budget: how many of its evaluations to look at.
+        path: the run directory, where its transfer check (`transfer.py`) may be stored.
+
+    Returns:
+        distinct_walking (`counts.distinct` of the walking sets), repeats (`counts.repeats`),
+        evaluations, and transfers: how many of the gaits checked transfer, None where `path`
+        holds no transfer check of these evaluations; with one, also transfer_checked,
+        transfer_walks and transfer_seconds.
+    """
+    from mjxcpg.search.counts import distinct, on_walking_line, repeats
+    from mjxcpg.study import transfer
+
+    u = history["U"][:budget]
+    rec = run_outcomes(history)[:budget]
+    walking = on_walking_line(rec["reward"], rec["walking"])
+    out = {
+        "distinct_walking": distinct(u, rec["reward"], walking),
+        "repeats": repeats(u),
+        "evaluations": len(u),
+        "transfers": None,
+    }
+    checked = transfer.load(path) if path is not None else None
+    if checked is not None and checked["key"]["evaluations"] == len(u):
+        out |= {
+            "transfers": checked["transferred"],
+            "transfer_checked": checked["checked"],
+            "transfer_walks": checked["walks_run"],
+            "transfer_seconds": checked["seconds"],
+        }
+    return out
+
+
+def _load_run(path: Path, algo: str, seed: int):
+    """The History in `path`, refused (HistoryError) unless it is `algo`'s run of `seed`."""
+    from mjxcpg.search.history import History
+
+    h = History.load(path)
+    if (h.meta.get("algorithm"), h.meta.get("seed")) != (algo, seed):
+        raise HistoryError(
+            f"{path} holds {h.meta.get('algorithm')} seed {h.meta.get('seed')}, "
+            f"not {algo} seed {seed}"
+        )
+    return h
+
+
+def load_rewards(
+    out: Path | Sequence[Path],
+    cfg: CompareConfig,
+    skip_damaged: bool = False,
+    extras: dict | None = None,
+) -> tuple[dict[str, list[np.ndarray]], list[str]]:
+    """Every run's outcome records per algorithm (seed order), from one or several directories.
+
+    A run may sit in any of the directories (shards); found in two, the two must hold the same
+    evaluations.
+
+    Args:
+        out: the comparison directory, or several (shards of one comparison).
+        cfg: the comparison's settings.
+        skip_damaged: leave a damaged run out (and name it) instead of raising.
+        extras: a dict to fill, per algorithm, with each run's `run_extras` (seed order); None
+            for none.
+
+    Returns:
+        The outcome records (`run_outcomes`) per algorithm of the runs found, and the damaged
+        runs left out, each a line naming it and why.
+
+    Raises:
+        HistoryError: a damaged run (unreadable, edited, from other settings), unless
+            `skip_damaged`.
+        RunError: a run found in two directories with different evaluations.
+    """
+    dirs = [Path(out)] if isinstance(out, str | os.PathLike) else [Path(d) for d in out]
+    rewards: dict[str, list[np.ndarray]] = {}
+    damaged: list[str] = []
+    for algo, seed in sorted(all_runs(cfg), key=lambda r: (cfg.algos.index(r[0]), r[1])):
+        found = []
+        for d in dirs:
+            path = run_dir(d, algo, seed)
+            if not path.exists():
+                continue
+            try:
+                found.append((path, _load_run(path, algo, seed)))
+            except HistoryError as err:
+                if not skip_damaged:
+                    raise HistoryError(
+                        f"damaged run {path}: {err} (--skip-damaged leaves it out)"
+                    ) from None
+                damaged.append(f"{path}: {err}")
+        if not found:
+            continue
+        (p0, h0), *others = found
+        for p1, h1 in others:
+            if not np.array_equal(h0.reward, h1.reward) or not np.array_equal(
+                h0["params"], h1["params"]
+            ):
+                raise RunError(
+                    f"{algo} seed {seed} is in {p0} and {p1} with different evaluations; "
+                    "merge only shards of one comparison"
+                )
+        rewards.setdefault(algo, []).append(run_outcomes(h0))
+        if extras is not None:  # per run, in seed order as the rewards
+            extras.setdefault(algo, []).append(run_extras(h0, cfg.budget, p0))
+    return rewards, damaged
+
+
+def native_evaluator(evaluator):
+    """The evaluator the transfer panel walks on: it needs per-walk model fields
+    (`Evaluator.perturbed`), which only MuJoCo C has.
+
+    Args:
+        evaluator: the comparison's evaluator.
+
+    Returns:
+        `evaluator` itself when it walks on MuJoCo C, else a native one for the same model,
+        walk and space.
+    """
+    from mjxcpg.evaluator import Evaluator
+
+    if evaluator.backend == "native":
+        return evaluator
+    return Evaluator(
+        space=evaluator.space, backend="native", cfg=evaluator.cfg, model=evaluator.model
+    )
+
+
+def check_transfers(path: Path, algo: str, seed: int, budget: int, evaluator, say) -> None:
+    """Make (or find) a finished run's transfer check (`transfer.ensure`).
+
+    Args:
+        path: the run directory; a run short of `budget` evaluations is left as it is.
+        algo: the run's algorithm, for the message.
+        seed: the run's seed, for the message.
+        budget: the comparison's budget.
+        evaluator: a native evaluator (`native_evaluator`).
+        say: whether to print the check's outcome and cost on stderr.
+    """
+    from mjxcpg.search.history import History
+    from mjxcpg.study import transfer
+
+    h = History.load(path)
+    if h.n < budget:
+        return
+    t = transfer.ensure(path, h, evaluator, budget)
+    if say:
+        print(
+            f"[{algo} seed {seed}] transfers: {t['transferred']} of {t['checked']} distinct "
+            f"walking gaits walk on >= {transfer.TRANSFER_SHARE:.0%} of the floor panel "
+            f"({t['walks_run']} walks, {t['seconds']:.1f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _counts_at(rewards: dict[str, list[np.ndarray]], cp: int, line: float):
+    """Per algorithm, the count at `line` (>= a line >= 0, falls below a negative one:
+    `counts.counts_at_lines`) within the first `cp` evaluations of each seed that has made them."""
+    return {
+        algo: [final_counts(r[:cp], [line])[line] for r in runs if len(r) >= cp]
+        for algo, runs in rewards.items()
+    }
+
+
+def count_table(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
+    """The counts at each checkpoint and line, per algorithm, summarised over seeds.
+
+    Args:
+        rewards: per algorithm, each run's outcome records (`load_rewards`).
+        cfg: the comparison's settings (checkpoints, lines, algorithm order).
+
+    Returns:
+        The rows of counts.csv: algorithm, evaluations, line, seeds, `stats.summary` of the
+        per-seed counts and per_seed (the counts, space-separated); a seed short of a
+        checkpoint is left out of that checkpoint's row.
+    """
+    from mjxcpg.study.stats import summary
+
+    rows = []
+    for cp in cfg.checkpoints:
+        for line in all_lines(cfg):
+            for algo, vals in _counts_at(rewards, cp, line).items():
+                if vals:
+                    rows.append(
+                        {
+                            "algorithm": algo,
+                            "evaluations": cp,
+                            "line": line,
+                            "seeds": len(vals),
+                            **summary(vals),
+                            "per_seed": " ".join(map(str, vals)),
+                        }
+                    )
+    rows.sort(key=lambda r: (cfg.algos.index(r["algorithm"]), r["evaluations"]))
+    return rows
+
+
+def rank_tests(rewards: dict[str, list[np.ndarray]], cfg: CompareConfig) -> list[dict]:
+    """At the full budget, per line, every ordered pair's one-sided Mann-Whitney U test.
+
+    Only algorithms with at least two finished seeds are tested (one seed is no sample).
+
+    Args:
+        rewards: per algorithm, each run's outcome records (`load_rewards`).
+        cfg: the comparison's settings.
+
+    Returns:
+        Rows of rank_tests.csv: line, evaluations and `stats.pairwise`'s fields.
+    """
+    from mjxcpg.study.stats import pairwise
+
+    rows = []
+    for line in all_lines(cfg):
+        counts = {a: v for a, v in _counts_at(rewards, cfg.budget, line).items() if len(v) >= 2}
+        for r in pairwise(counts):
+            rows.append({"line": line, "evaluations": cfg.budget, **r})
+    return rows
+
+
+def _extra_values(extras: dict, key: str) -> dict[str, list[float]]:
+    """Per algorithm, the per-seed values of an extra measure, where every seed has one."""
+    out = {}
+    for algo, runs in extras.items():
+        vals = [r.get(key) for r in runs]
+        if vals and all(v is not None for v in vals):
+            out[algo] = [float(v) for v in vals]
+    return out
+
+
+def extra_tests(extras: dict, cfg: CompareConfig) -> list[dict]:
+    """Rank tests of the per-run measures in TESTED_EXTRAS, as `rank_tests` does for lines.
+
+    Args:
+        extras: per algorithm, each run's `run_extras`.
+        cfg: the comparison's settings.
+
+    Returns:
+        Rows as `rank_tests`', their line the measure's key; an algorithm is tested on a
+        measure only where every run of it has the measure and it has at least two runs.
+    """
+    from mjxcpg.study.stats import pairwise
+
+    rows = []
+    for key in TESTED_EXTRAS:
+        vals = {a: v for a, v in _extra_values(extras, key).items() if len(v) >= 2}
+        vals = {a: vals[a] for a in cfg.algos if a in vals}
+        for r in pairwise(vals):
+            rows.append({"line": key, "evaluations": cfg.budget, **r})
+    return rows
+
+
+def extras_rows(extras: dict, cfg: CompareConfig) -> list[dict]:
+    """The rows of extras.csv: one per run (algorithm, then seed order) of its extra measures.
+
+    Args:
+        extras: per algorithm, each run's `run_extras`.
+        cfg: the comparison's settings (algorithm order).
+
+    Returns:
+        Rows of algorithm, run, evaluations and the measures (None where not measured).
+    """
+    rows = []
+    for algo in cfg.algos:
+        for k, r in enumerate(extras.get(algo, [])):
+            rows.append({"algorithm": algo, "run": k, "evaluations": r["evaluations"]}
+                        | {key: r.get(key) for key in _EXTRAS_COLUMNS})  # fmt: skip
+    return rows

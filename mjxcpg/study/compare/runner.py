@@ -1,0 +1,168 @@
+"""Running a comparison: the pre-flight `check` (everything that can be refused before a walk)
+and `run_compare`, which runs every (algorithm, seed) of it, or of one shard, into a directory."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from mjxcpg.errors import RunError
+from mjxcpg.runtime.files import write_text
+from mjxcpg.runtime.lock import LOCK_FILE, DirLock
+from mjxcpg.study.compare.config import (
+    CONFIG_FILE,
+    CompareConfig,
+    Shard,
+    check_same_config,
+    run_dir,
+    shard_runs,
+)
+from mjxcpg.study.compare.progress import Progress
+from mjxcpg.study.compare.results import check_transfers, native_evaluator
+from mjxcpg.study.compare.shown import Shown, show
+
+__all__ = ["check", "run_compare", "timing_file"]
+
+
+def check(cfg: CompareConfig, out: Path, resume: bool = False, shard: Shard | None = None) -> dict:
+    """Check everything before a walk: algorithms and options, budgets, out, resume, model.
+
+    A shard may join a directory that holds the same comparison (other shards' runs), but its
+    own runs must be new unless `resume`.
+
+    Args:
+        cfg: the comparison's settings.
+        out: the comparison directory.
+        resume: carry on the runs already in `out`.
+        shard: the shard to run; None: the whole comparison.
+
+    Returns:
+        The built algorithms by name (for the dimension of the default space).
+
+    Raises:
+        UsageError: bad algorithm options, a budget an algorithm cannot use, `out` not new
+            where it must be, a bad model file.
+        RunError: `out` holds other settings, or a shard's run exists without `resume`.
+        HistoryError: with `resume`, one of the shard's runs is damaged.
+    """
+    from mjxcpg.algorithms import budget_fits
+    from mjxcpg.algorithms import build as algorithm
+    from mjxcpg.search.history import History
+    from mjxcpg.search.objective import check_model
+    from mjxcpg.validate import new_dir
+    from mjxcpg.walk.space import SearchSpace
+
+    shard = shard or Shard()
+    dim = SearchSpace.default().dim
+    algs = {}
+    for name in cfg.algos:
+        algs[name] = algorithm(name, dim, dict(cfg.options.get(name, {})))
+        budget_fits(algs[name], cfg.budget)
+    out = Path(out)
+    has_content = out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir())
+    if has_content and (resume or not shard.whole):
+        check_same_config(cfg, out)
+        for algo, seed in shard_runs(cfg, shard):
+            path = run_dir(out, algo, seed)
+            if not (path / "meta.json").exists():
+                continue
+            if not resume:
+                raise RunError(
+                    f"{path} exists: shard {shard} has run here before; pass --resume to carry "
+                    "it on (runs are never overwritten)"
+                )
+            History.load(path)  # a damaged or edited run is refused before any walk
+    else:
+        new_dir(out, "comparison directory")
+    check_model(cfg.model)
+    return algs
+
+
+def timing_file(shard: Shard) -> str:
+    """The name of the file a run of `shard` records its wall time in."""
+    return "timing.json" if shard.whole else f"timing_shard_{shard.k}_of_{shard.n}.json"
+
+
+def _write_config(cfg: CompareConfig, out: Path) -> None:
+    """config.json, written whole (shards sharing a directory may race to write the same text)."""
+    path = out / CONFIG_FILE
+    if path.exists():
+        check_same_config(cfg, out)
+        return
+    write_text(path, json.dumps(cfg.to_dict(), indent=2))
+
+
+def run_compare(
+    cfg: CompareConfig,
+    out: Path,
+    resume: bool = False,
+    evaluator=None,
+    progress: bool = True,
+    shard: Shard | None = None,
+) -> Shown:
+    """Run the comparison (or shard `shard` of it) into `out`, then tabulate what is there.
+
+    Ctrl-C (KeyboardInterrupt) propagates: every finished batch is on disk, and the same
+    call with resume=True carries on. An unsharded comparison holds the directory's lock
+    throughout; a shard holds it only while it writes config.json (its runs lock themselves),
+    so shards sharing a directory run side by side. Each finished run gets its transfer check.
+
+    Args:
+        cfg: the comparison's settings.
+        out: the comparison directory.
+        resume: carry on the runs already in `out`.
+        evaluator: what walks the parameter sets; None: one made from `cfg`.
+        progress: print the status line (`Progress`) and transfer checks on stderr.
+        shard: the shard to run; None: the whole comparison.
+
+    Returns:
+        `show(out)`: the tables of everything in `out`, including other shards' runs.
+
+    Raises:
+        UsageError, RunError, HistoryError: as `check`.
+        RunLocked: another process writes `out`.
+        KeyboardInterrupt: Ctrl-C.
+    """
+    from mjxcpg import algorithms
+    from mjxcpg.search.loop import run_search
+    from mjxcpg.search.objective import make_evaluator, make_objective
+
+    shard = shard or Shard()
+    out = Path(out)
+    algs = check(cfg, out, resume, shard)
+    runs = shard_runs(cfg, shard)
+    if evaluator is None:
+        evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model, cpg_start=cfg.cpg_start)
+    objective = make_objective(evaluator, cfg.objective)
+    out.mkdir(parents=True, exist_ok=True)
+    lock = DirLock(out)
+    lock.acquire()
+    try:
+        _write_config(cfg, out)
+        if not shard.whole:
+            lock.release()
+        meter = Progress([a for a, _ in runs], cfg.budget)
+        checker = None  # the native evaluator of the transfer checks, made when first needed
+        for algo, seed in runs:
+            path = run_dir(out, algo, seed)
+            meter.start_run(seed)
+            run_search(
+                algorithms.make(algo, algs[algo].dim, **cfg.options.get(algo, {})),
+                objective,
+                cfg.budget,
+                seed,
+                path,
+                resume=resume and path.exists(),
+                progress=meter if progress else None,
+            )
+            if checker is None:
+                checker = native_evaluator(evaluator)
+            check_transfers(path, algo, seed, cfg.budget, checker, progress)
+            if progress and sys.stderr.isatty():
+                print(file=sys.stderr)  # ends the run's status line
+        timing = {"wall_s": meter.elapsed(), "shard": str(shard), "runs": len(runs)}
+        write_text(out / timing_file(shard), json.dumps(timing, indent=2))
+    finally:
+        lock.release()
+    return show([out])

@@ -1,0 +1,120 @@
+"""`show`: a comparison's tables and figure rebuilt from what is on disk, computing nothing new,
+from one directory or several (shards of one comparison), written as counts.csv, extras.csv,
+rank_tests.csv and the figure."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mjxcpg.errors import RunError, UsageError
+from mjxcpg.runtime.files import write_text
+from mjxcpg.study.compare.config import CompareConfig, check_same_config, load_config
+from mjxcpg.study.compare.figure import plot
+from mjxcpg.study.compare.results import (
+    count_table,
+    extra_tests,
+    extras_rows,
+    load_rewards,
+    rank_tests,
+)
+
+__all__ = ["Shown", "show", "write_csv"]
+
+
+@dataclass
+class Shown:
+    """A comparison's tables as read from disk, the files written, and the runs left out.
+
+    Args:
+        cfg: the comparison's settings.
+        rows: the count table (`count_table`), as in counts.csv.
+        tests: the rank tests of lines and extra measures, as in rank_tests.csv.
+        paths: the files written.
+        damaged: the damaged runs left out, each a line naming it and why.
+        missing: per algorithm, a line saying how many seeds are not (fully) run.
+        extras: per algorithm, per seed, the run's `run_extras`.
+    """
+
+    cfg: CompareConfig
+    rows: list[dict]
+    tests: list[dict]
+    paths: list[Path]
+    damaged: list[str]
+    missing: list[str] = field(default_factory=list)  # per algorithm, seeds not (fully) run
+    extras: dict = field(default_factory=dict)  # per algorithm, per seed: run_extras
+
+
+def write_csv(path: Path, rows: list[dict]) -> Path:
+    """Write `rows` as a CSV file (header from the first row's keys; empty for no rows).
+
+    Args:
+        path: the file, written atomically (`runtime.files.write_text`).
+        rows: the rows, all with the same keys.
+
+    Returns:
+        `path`.
+    """
+    buf = io.StringIO(newline="")
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return write_text(path, buf.getvalue())
+
+
+def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | None = None) -> Shown:
+    """Rebuild the tables and the figure of one comparison from one or several directories.
+
+    Args:
+        dirs: the comparison directory, or several holding shards of one comparison.
+        skip_damaged: leave damaged runs out (named in `Shown.damaged`) instead of raising.
+        out: where the merged counts.csv, extras.csv, rank_tests.csv (where there are tests)
+            and figure go; default: the first directory.
+
+    Returns:
+        The tables, the files written and the runs left out or unfinished.
+
+    Raises:
+        UsageError: no directory given, or `out` is a file.
+        RunError: a directory holds no or damaged settings, or other settings than the first;
+            no finished runs; a run found twice with different evaluations.
+        HistoryError: a damaged run, unless `skip_damaged`.
+    """
+    dirs = [Path(dirs)] if isinstance(dirs, str | os.PathLike) else [Path(d) for d in dirs]
+    if not dirs:
+        raise UsageError("show needs at least one comparison directory")
+    cfg = load_config(dirs[0])
+    for d in dirs[1:]:
+        try:
+            check_same_config(cfg, d)
+        except RunError as err:
+            raise RunError(f"cannot merge {d} with {dirs[0]}: {err}") from None
+    out = Path(out) if out is not None else dirs[0]
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a directory")
+    extras: dict = {}
+    rewards, damaged = load_rewards(dirs, cfg, skip_damaged, extras)
+    if not rewards:
+        raise RunError(f"{', '.join(map(str, dirs))} hold(s) no finished runs yet")
+    rows = count_table(rewards, cfg)
+    tests = rank_tests(rewards, cfg) + extra_tests(extras, cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [
+        write_csv(out / "counts.csv", rows),
+        write_csv(out / "extras.csv", extras_rows(extras, cfg)),
+    ]
+    if tests:
+        paths.append(write_csv(out / "rank_tests.csv", tests))
+    paths += plot(rewards, cfg, out)
+    n_done = {a: sum(1 for r in runs if len(r) >= cfg.budget) for a, runs in rewards.items()}
+    missing = [
+        f"{algo}: {cfg.seeds - n_done.get(algo, 0)} of {cfg.seeds} seeds unfinished"
+        for algo in cfg.algos
+        if n_done.get(algo, 0) < cfg.seeds
+    ]
+    return Shown(cfg, rows, tests, paths, damaged, missing, extras)
