@@ -59,8 +59,8 @@ def old_slot_steps(steps: np.ndarray, horizon: int, buckets=(8, 32, 128, 512), c
 def chunk_time(impl, ev, x, slots: int, repeats: int) -> float:
     """Seconds per chunk of the `slots` program run back to back, every slot walking."""
     run = impl.program(slots)
-    p = impl.place(ev._params(x[np.arange(slots) % len(x)]))
-    s0, h = impl.blank(slots), impl._horizon
+    p = impl.place(ev.cpg_params(x[np.arange(slots) % len(x)]))
+    s0, h = impl.blank(slots), impl.horizon
     fresh, going = impl.place(np.ones(slots, bool)), impl.place(np.zeros(slots, bool))
     s, r = run(p, s0, fresh, h)
     for _ in range(14):  # on to 150 control steps: past the blend, into the gait

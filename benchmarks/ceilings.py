@@ -47,15 +47,15 @@ def main() -> int:
     x = near_walkers(space, np.random.default_rng(0), n, noise=0.005)
     ev = Evaluator(space=space, backend="mjx", buckets=(n,))
     impl = ev.impl
-    run, h = impl.program(n), impl._horizon
-    p = impl.place(ev._params(x))
+    run, h = impl.program(n), impl.horizon
+    p = impl.place(ev.cpg_params(x))
     fresh, going = impl.place(np.ones(n, bool)), impl.place(np.zeros(n, bool))
     s, r = run(p, impl.blank(n), fresh, h)
     for _ in range(WALKING_AFTER // impl.chunk - 1):
         s, r = run(p, s, going, h)
     jax.block_until_ready(r)
     alive = int((~np.asarray(r.fell)).sum())
-    mx = impl._mx
+    mx = impl.mjx_model
 
     def scan(d):
         return jax.lax.scan(lambda d, _: (mjx.step(mx, d), None), d, None, args.steps)[0]
@@ -65,7 +65,7 @@ def main() -> int:
         "stand pose": impl.place(impl.blank(n).data),
         "walked by MJX": s.data,
         "walked by MuJoCo C": impl.place(
-            impl._mjx_states(walking_states(Evaluator(space=space, backend="native"), x, n), n)
+            impl.states_from(walking_states(Evaluator(space=space, backend="native"), x, n), n)
         ),
     }
     for d in starts.values():

@@ -34,14 +34,14 @@ import sys, time, json
 t0 = float(sys.argv[1]); n, horizon = int(sys.argv[2]), int(sys.argv[3])
 sizes = [int(s) for s in sys.argv[4].split(",")]
 now = lambda: time.time() - t0
-from mjxcpg.devices import use_cpu_cores
+from mjxcpg.runtime.devices import use_cpu_cores
 use_cpu_cores()
-from mjxcpg import cache
+from mjxcpg.runtime import cache
 cache.configure(); cache.quiet_loader()
 import numpy as np
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.rollout import WalkConfig
-from mjxcpg.space import SearchSpace
+from mjxcpg.walk.rollout import WalkConfig
+from mjxcpg.walk.space import SearchSpace
 t_import = now()
 space = SearchSpace.default()
 ev = Evaluator(space=space, backend="mjx", cfg=WalkConfig(horizon=horizon))

@@ -22,6 +22,7 @@ from mjxcpg.backends.speed import auto_backend
 from mjxcpg.model import constants as C
 from mjxcpg.model.robot import load_model
 from mjxcpg.walk import rollout
+from mjxcpg.walk.cpg import CPGParams
 from mjxcpg.walk.rollout import WalkResult as Results
 from mjxcpg.walk.space import SearchSpace
 
@@ -38,7 +39,15 @@ __all__ = ["BACKENDS", "Evaluator", "Results", "Trace", "auto_backend", "bucket_
 
 @dataclass
 class Trace:
-    """One walk step by step: qpos (T+1, nq) from the stand pose, CPG targets (T, 12)."""
+    """One walk step by step (`Evaluator.trace`).
+
+    Args:
+        params: the walked parameter set (dim,).
+        qpos: (T + 1, nq) joint positions, from the stand pose.
+        targets: (T, 12) CPG targets.
+        control_dt: seconds per control step.
+        result: the walk's result fields.
+    """
 
     params: np.ndarray
     qpos: np.ndarray
@@ -54,7 +63,21 @@ class Trace:
 
 @dataclass
 class Evaluator:
-    """Evaluates (N, space.dim) physical parameter sets; call it, get Results."""
+    """Evaluates (N, space.dim) physical parameter sets; call it, get Results.
+
+    Args:
+        space: the search space the rows belong to.
+        backend: a name in BACKENDS, or "auto" (`auto_backend`).
+        cfg: the walk settings.
+        model: an MjModel, or None to load `model_path`.
+        model_path: the MJCF file; None: the packaged NAO model.
+        buckets: MJX walk-slot pool sizes; None: the backend's choice for this host.
+        chunk: MJX control steps between refills of the slots whose walks ended.
+        nthread: native backend threads; 0: all cores.
+
+    Raises:
+        ValueError: an unknown backend name, chunk < 1, or the backend refuses its settings.
+    """
 
     space: SearchSpace = field(default_factory=SearchSpace.default)
     backend: str = "auto"  # a name in BACKENDS, or "auto" (see auto_backend)
@@ -77,23 +100,55 @@ class Evaluator:
         self.buckets = self.impl.buckets
         self.n_sub, self.ctl, self.xy0 = self.impl.n_sub, self.impl.ctl, self.impl.xy0
 
-    def _params(self, x: np.ndarray):
-        """CPG parameters of validated rows, as host arrays."""
+    def cpg_params(self, x: np.ndarray) -> CPGParams:
+        """The CPG parameters of rows of physical parameter sets, as host arrays.
+
+        What the backend walks (`self.impl.walk`, `self.impl.program(...)`); the rows are not
+        validated here (`__call__` does that first).
+
+        Args:
+            x: (N, space.dim) physical parameter sets.
+
+        Returns:
+            CPGParams with host (numpy) leaves of leading dimension N.
+        """
         return jax.tree.map(np.asarray, self.space.cpg_params(x))
 
+    # the former private name, still read by mjxcpg/study/bench.py
+
     def __call__(self, params: np.ndarray) -> Results:
-        """Walk every row of `params` (N, dim) or (dim,); invalid rows raise ValueError."""
+        """Walk every row of `params`.
+
+        Args:
+            params: (N, dim) or (dim,) physical parameter sets.
+
+        Returns:
+            Results of N walks.
+
+        Raises:
+            ValueError: an invalid row (`SearchSpace.validate`), or an empty batch.
+        """
         x = np.asarray(params, dtype=np.float64)
         x = x[None] if x.ndim == 1 else x
         self.space.validate(x)
         if len(x) == 0:
             raise ValueError("no parameter sets to evaluate (got an empty batch)")
-        return self.impl.walk(self._params(x))
+        return self.impl.walk(self.cpg_params(x))
 
     def trace(self, params: np.ndarray) -> Trace:
-        """One walk with its trajectory (for plots, gait checks, rendering and export)."""
+        """One walk with its trajectory (for plots, gait checks, rendering and export).
+
+        Args:
+            params: one parameter set (dim,).
+
+        Returns:
+            The Trace, cut at the walk's last step.
+
+        Raises:
+            ValueError: an invalid parameter set.
+        """
         x = self.space.validate(np.asarray(params, np.float64).reshape(1, -1))
-        out, qpos, target = self.impl.trace(self._params(x))
+        out, qpos, target = self.impl.trace(self.cpg_params(x))
         qpos0 = self.model.key(C.STAND_KEYFRAME).qpos[None]
         return Trace(
             params=x[0],
@@ -111,11 +166,20 @@ class Evaluator:
     ) -> Results:
         """Walk each row of params on its own perturbed model, in one batch (native backend).
 
-        fields: MjModel field name -> per-row values (N, ...); qpos_noise: (N, nq) added to the
-        stand pose.
+        Args:
+            params: (N, dim) physical parameter sets.
+            fields: MjModel field name -> per-row values (N, ...).
+            qpos_noise: (N, nq) added to the stand pose, or None.
+
+        Returns:
+            Results of N walks.
+
+        Raises:
+            ValueError: an invalid row, a field with another row count, or a backend other
+                than native.
         """
         x = self.space.validate(np.asarray(params, np.float64))
         for name, v in fields.items():
             if len(v) != len(x):
                 raise ValueError(f"field {name} has {len(v)} rows for {len(x)} parameter sets")
-        return self.impl.perturbed(self._params(x), fields, qpos_noise)
+        return self.impl.perturbed(self.cpg_params(x), fields, qpos_noise)

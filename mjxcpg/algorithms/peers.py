@@ -23,8 +23,7 @@ Three registered names, each one Optuna sampler driven through Optuna's own ask/
   the batch greedily, one trial at a time. Batch 10 by default: its 10 start-up trials are
   then exactly the first batch, and every later batch is GP-driven. Its cost is one GP fit and
   one acquisition search per trial, whatever the batch size, and grows with the number of told
-  trials: about 0.1 s a trial at n = 20, 10 to 13 s at n = 1200 (a batch of 10 in 100 to 130 s
-  on a busy 2-core CPU; TPE's batch of 50 there took 1.4 s, a CMA-ES generation 0.02 s). Needs
+  trials (docs/measurements.md). Needs
   torch (PyTorch's CPU wheel is enough); greenlet, when installed, lets Optuna run its local
   searches batched.
 
@@ -76,8 +75,21 @@ class MissingExtra(UsageError):
     """An algorithm whose optional dependencies are not installed."""
 
 
-def _import(module: str):
-    """`module`, imported (one place, so the missing-extra path is easy to exercise)."""
+def import_extra(module: str):
+    """Import a module of the optional `peers` extra (optuna, cmaes, torch).
+
+    The one place the peers import their extra: `missing_modules` and the peers look it up at
+    call time, so replacing it (e.g. with pytest's monkeypatch) makes a module look uninstalled.
+
+    Args:
+        module: the module's import name.
+
+    Returns:
+        The imported module.
+
+    Raises:
+        ImportError: the module is not installed.
+    """
     return importlib.import_module(module)
 
 
@@ -86,7 +98,7 @@ def missing_modules(modules: tuple[str, ...]) -> list[str]:
     missing = []
     for module in modules:
         try:
-            _import(module)
+            import_extra(module)
         except ImportError:
             missing.append(module)
     return missing
@@ -170,7 +182,7 @@ class OptunaPeer(Algorithm):
                 f"not installed): {INSTALL}"
             )
         super().__init__(dim, **options)
-        self._optuna = _import("optuna")
+        self._optuna = import_extra("optuna")
         self._space = {
             f"u{j}": self._optuna.distributions.FloatDistribution(0.0, 1.0) for j in range(self.dim)
         }

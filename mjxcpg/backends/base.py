@@ -21,8 +21,8 @@ def bucket_size(n: int, buckets: Sequence[int]) -> int:
     return buckets[-1]
 
 
-# Physics steps per bare-step measurement: long enough to swamp the call's dispatch (40 left
-# single figures jumping by 2x between runs on the 2-core VM).
+# Physics steps per bare-step measurement: long enough to swamp the call's dispatch
+# (docs/measurements.md).
 CEILING_STEPS = 100
 
 

@@ -6,10 +6,9 @@ results and refills those slots with the next waiting candidates, which start at
 in the next chunk. Each walk freezes at its exact last step, so its result does not depend on the
 chunk length or on its neighbours; slots with nobody left to walk re-step a frozen state.
 
-Why a pool rather than one padded bucket per batch (measured on 2 cores, docs/speed.md): per-walk
-MJX throughput on a CPU falls as the batch grows (the working set leaves the caches), padding 300
-walks into a 512 bucket left 41 % of it empty, and every bucket and chunk length is a compile of
-20-45 s. Slots keep the batch small and full, and one program serves every batch size.
+Why a pool rather than one padded bucket per batch: per-walk MJX throughput on a CPU falls as
+the batch grows, padding wastes slots, and every bucket and chunk length is a compile. Slots keep
+the batch small and full, and one program serves every batch size (docs/measurements.md).
 """
 
 from __future__ import annotations
@@ -57,9 +56,8 @@ def _rows(tree, rows: np.ndarray):
 
 # Walk-slot pool sizes when the caller names none (each one compile), per process: over several
 # processes (distributed.py) the pool spans them all, so each process's share stays this size.
-# On 2 idle CPU cores a wider batch steps faster per robot (bare mjx.step: 11.5k physics steps/s
-# at 32, 17.2k at 300, 20.9k at 1200), so a large batch starts wide and its last walks are
-# carried down into the narrower pools; the comparison's batches (30-64) need only the 32.
+# A wider batch steps faster per robot on a CPU (docs/measurements.md), so a large batch starts
+# wide and its last walks are carried down into the narrower pools.
 CPU_SLOTS = (32, 128, 512)
 # A batch starts in the smallest pool it fills to at least this share, else in the largest pool
 # it overfills (refilled from the queue): 300 walks start in 128 slots, not in 512 (59 % full).
@@ -88,7 +86,7 @@ class MJXBackend(Backend):
         self.buckets = tuple(sorted({ndev * math.ceil(b / ndev) for b in self.buckets}))
         self.sharding = batch_sharding()
         self._mx = mjx.put_model(model, device=jax.local_devices()[0])  # not process 0's
-        # one jitted call, not ~40 eager ops each compiled (1.3 s of a warm start, docs/speed.md)
+        # one jitted call, not ~40 eager ops each compiled (docs/measurements.md)
         ctl = self.ctl
         self._start = jax.jit(lambda d: rollout.init(d, cfg, ctl))(rollout.stand_data(model))
         self._start_host = jax.tree.map(np.asarray, self._start)
@@ -99,6 +97,31 @@ class MJXBackend(Backend):
         self.programs = {}  # slots -> the compiled chunk program
         self._trajectory = None
         self.stats = {}  # the last walk's slots, chunks and walked control steps (for the bench)
+
+    @property
+    def horizon(self) -> np.int32:
+        """The walk horizon as the chunk programs' traced last argument (every horizon shares
+        the programs): pass it to `program(slots)(...)` and `jitted_chunk(...)`."""
+        return self._horizon
+
+    @property
+    def mjx_model(self) -> mjx.Model:
+        """The MJX model the walks step (on this process's first local device)."""
+        return self._mx
+
+    @property
+    def start_state(self) -> rollout.WalkState:
+        """One walk's state at the stand pose, unbatched: what a fresh slot restarts from."""
+        return self._start
+
+    @property
+    def jitted_chunk(self):
+        """The chunk as a plain `jax.jit` (what `program(slots)` stores and compiles ahead).
+
+        Called as `jitted_chunk(params, state, fresh, horizon)`: restart the `fresh` slots at
+        the stand pose, run `chunk` control steps, and return (state, WalkResult) of every slot.
+        """
+        return self._jit
 
     def _chunk(self):
         """The jitted, vmapped chunk: restart the `fresh` slots, run, score every slot."""
@@ -136,8 +159,10 @@ class MJXBackend(Backend):
         """Compile the chunk programs of these pool sizes, side by side (one thread each).
 
         A batch that starts in the 32-slot pool may finish in the 8-slot one: compiling both at
-        once, before the first step, costs about the longer of the two compiles on 2 cores
-        instead of their sum (docs/speed.md).
+        once, before the first step, overlaps the compiles (docs/measurements.md).
+
+        Args:
+            pools: pool sizes (slots) to compile; those already compiled are skipped.
         """
         todo = sorted(set(pools) - set(self.programs))
         if len(todo) == 1:
@@ -236,12 +261,21 @@ class MJXBackend(Backend):
         if states is None:
             d = self.place(self.blank(batch).data)
         else:
-            d = self.place(self._mjx_states(states, batch))
+            d = self.place(self.states_from(states, batch))
         jax.block_until_ready(f(d))  # compile
         return batch * CEILING_STEPS / median_time(lambda: jax.block_until_ready(f(d)), repeats)
 
-    def _mjx_states(self, states: dict, batch: int) -> mjx.Data:
-        """MJX data of `batch` robots at the given states (rows reused round-robin), on the host."""
+    def states_from(self, states: dict, batch: int) -> mjx.Data:
+        """MJX data of `batch` robots at the given states, on the host.
+
+        Args:
+            states: rows of "qpos", "qvel", "act" and "ctrl" (`study.bench.walking_states`),
+                reused round-robin.
+            batch: how many robots.
+
+        Returns:
+            mjx.Data with host leaves of leading dimension `batch` (after `mj_forward`).
+        """
         m, d = self.model, mujoco.MjData(self.model)
         rows = []
         for i in range(batch):

@@ -176,11 +176,9 @@ class NativeBackend(Backend):
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
         # Physics per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop
-        # CPG targets, fallen robots cut at their falling step): measured against this loop in
-        # one process, 0.85x at 30 walks, 1.06-1.42x at 300-1200, and a blown-up walk could end
-        # one step later (docs/speed.md), so it was not kept. The CPG's targets come a block at
-        # a time when no row feeds the hip angles back (k = 0): the same numbers, bit for bit
-        # (tests/test_evaluator.py), without a jitted call per control step.
+        # CPG targets): docs/measurements.md. The CPG's targets come a block at a time when no
+        # row feeds the hip angles back (k = 0): the same numbers, bit for bit
+        # (tests/backends/test_evaluator.py), without a jitted call per control step.
         open_loop = self.block > 0 and not np.any(np.asarray(params.k))
         for t in range(self.cfg.horizon):
             if not w.alive.any():

@@ -3,8 +3,7 @@
 `mjxcpg bench` records each backend's rollouts/s on uniform random sets (its largest batch)
 under a key naming this host's CPU, core count, JAX devices and library versions; `auto_backend`
 picks the faster one recorded for this host. Unmeasured, the rule is the bench's finding on CPU
-hosts: MuJoCo C steps this model 3-5x faster per physics step than MJX on the same cores
-(docs/speed.md), so native wins on any CPU-only host; with an accelerator, MJX.
+hosts (docs/measurements.md): native wins on any CPU-only host; with an accelerator, MJX.
 """
 
 from __future__ import annotations

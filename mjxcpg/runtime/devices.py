@@ -2,10 +2,10 @@
 
 On a CPU, XLA runs one program per device, so a batch on one host device uses one core for most
 of an MJX step. With `--xla_force_host_platform_device_count=<cores>` and the batch axis sharded
-over those devices, MJX throughput on 2 cores nearly doubled (measured: ≈65k vs ≈34.5k physics
-steps/s). The flag is read once, when JAX initialises, so `use_cpu_cores()` must run before the
-first `import jax` of the process: the CLI does it first thing; notebooks call it in their first
-cell (or set XLA_FLAGS in the environment).
+over those devices, MJX throughput on a CPU nearly doubles (docs/measurements.md). The flag is
+read once, when JAX initialises, so `use_cpu_cores()` must run before the first `import jax` of
+the process: the CLI does it first thing; notebooks call it in their first cell (or set
+XLA_FLAGS in the environment).
 
 Several hosts: start every process with `distributed.initialize(...)` (JAX's multi-process
 runtime); `jax.devices()` then lists every host's devices and the evaluator's mesh spans them

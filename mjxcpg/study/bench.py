@@ -65,7 +65,7 @@ def walking_states(ev_native, pool: np.ndarray, n: int = 256) -> dict:
         model=ev_native.model,
         model_path=ev_native.model_path,
     )
-    return ev.impl.walking_states(ev._params(pool[:n]))
+    return ev.impl.walking_states(ev.cpg_params(pool[:n]))
 
 
 def _time(ev, x, repeats):

@@ -213,10 +213,8 @@ def step(
     """Advance one control step by explicit Euler; hip_pitch (2,) is [L, R]; outputs (12,)."""
     # Forward Euler, once per control step, as the report's V-REP loop updated the network once
     # per 10 ms step. At dt = 0.01 and k_f = 0.462, dt/τ = 0.077 and dt/τ' = 0.043, far inside
-    # Euler's stability bound for the leak (dt/τ < 2). Against 100 substeps it measured: period
-    # 1.0015 s vs 1.0090 s (−0.7 %), steady amplitudes up to 0.032 high (slaves ≈ 0.3-0.42); at
-    # k_f = 0.2 (dt/τ = 0.18) −2.2 % and up to 0.086 high. Gains are searched, so the amplitude
-    # bias is absorbed; `substeps` (a static Python int) splits dt where accuracy matters.
+    # Euler's stability bound for the leak (dt/τ < 2); its error against 100 substeps:
+    # docs/measurements.md. `substeps` (a static Python int) splits dt where accuracy matters.
     feedback = params.k * (FEEDBACK_SELECT @ hip_pitch)
     h = dt / substeps
 

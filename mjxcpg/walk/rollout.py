@@ -35,7 +35,18 @@ from mjxcpg.walk import cpg, gait, reward
 
 @dataclass(frozen=True)
 class WalkConfig:
-    """Static settings of a walk: sizes are Python ints, so they never become traced."""
+    """Static settings of a walk: sizes are Python ints, so they never become traced.
+
+    Args:
+        horizon: the most control steps a walk runs.
+        control_dt: seconds per control step.
+        ramp_steps: control steps blending the stand pose into the CPG's targets.
+        cpg_start: how the network starts, one of `cpg.CPG_STARTS`.
+
+    Raises:
+        ValueError: horizon < 1, ramp_steps < 0, control_dt not positive, or an unknown
+            cpg_start.
+    """
 
     horizon: int = 600  # control steps (6 s), the report's cap
     control_dt: float = 0.01  # the report's V-REP step

@@ -67,7 +67,17 @@ assert [p.name for p in SEARCHED[N_GAIN:]] == [f"BIAS{i + 1}" for i in range(N_B
 
 @dataclass(frozen=True)
 class SearchSpace:
-    """The searched parameters (the report's 10, then any opened constants) and fixed values."""
+    """The searched parameters (the report's 10, then any opened constants) and fixed values.
+
+    Args:
+        params: the searched parameters, the report's 10 gains and biases first, then the opened
+            constants among kf, k in that order.
+        fixed: the value of each constant (kf, k) that is not opened.
+
+    Raises:
+        ValueError: the parameters are out of that order, a constant is neither opened nor
+            fixed, a range is not a finite low < high, or kf's low end is not > 0.
+    """
 
     params: tuple[Param, ...]
     fixed: dict[str, float] = dataclasses.field(default_factory=dict)
@@ -93,12 +103,34 @@ class SearchSpace:
 
     @classmethod
     def default(cls, open: Iterable[str] = ()) -> SearchSpace:
-        """The report's space; `open` may name "kf" and/or "k" to search them too."""
+        """The report's space.
+
+        Args:
+            open: "kf" and/or "k", to search those constants too.
+
+        Returns:
+            The SearchSpace.
+
+        Raises:
+            ValueError: `open` names anything else, or a name twice.
+        """
         return cls.from_config({"open": open})
 
     @classmethod
     def from_config(cls, config: Mapping) -> SearchSpace:
-        """A space from {"open": [...], "ranges": {name: [low, high]}, "fixed": {name: value}}."""
+        """A space from a config (as `to_dict` writes it).
+
+        Args:
+            config: {"open": [...], "ranges": {name: [low, high]}, "fixed": {name: value}}, each
+                key optional.
+
+        Returns:
+            The SearchSpace.
+
+        Raises:
+            ValueError: an unknown key or parameter, a range for a constant not opened, a fixed
+                value for an opened or unknown constant, or a non-finite value.
+        """
         unknown = set(config) - {"open", "ranges", "fixed"}
         if unknown:
             raise ValueError(f"unknown search-space keys {sorted(unknown)}")
@@ -161,26 +193,77 @@ class SearchSpace:
         return len(self.params)
 
     def validate(self, x, clip: bool = False) -> np.ndarray:
-        """x (d,) or (N, d) as float64, or ValueError naming the row and parameter at fault."""
+        """Check physical parameter sets against the space.
+
+        Args:
+            x: (d,) or (N, d) physical parameters.
+            clip: clip values just outside the bounds instead of refusing them.
+
+        Returns:
+            x as float64, same shape.
+
+        Raises:
+            ValueError: wrong shape, a non-finite value or one out of bounds, naming the row and
+                parameter at fault.
+        """
         return _check(x, self.names, self.low, self.high, clip)
 
     def from_unit(self, u) -> np.ndarray:
-        """Physical parameters from unit-cube points u (d,) or (N, d)."""
+        """Physical parameters from unit-cube points.
+
+        Args:
+            u: (d,) or (N, d) points in [0, 1]^d.
+
+        Returns:
+            The physical parameters (float64, same shape), clipped to [low, high].
+
+        Raises:
+            ValueError: wrong shape, or a value non-finite or outside [0, 1].
+        """
         u = _check(u, self.names, np.zeros(self.dim), np.ones(self.dim), False, what="unit ")
         # Clip so rounding in low + u·(high − low) never lands outside [low, high].
         return np.clip(self.low + u * (self.high - self.low), self.low, self.high)
 
     def to_unit(self, x) -> np.ndarray:
-        """Unit-cube points from physical parameters x (d,) or (N, d)."""
+        """Unit-cube points from physical parameters.
+
+        Args:
+            x: (d,) or (N, d) physical parameters.
+
+        Returns:
+            The points in [0, 1]^d (float64, same shape).
+
+        Raises:
+            ValueError: as `validate`.
+        """
         x = self.validate(x)
         return np.clip((x - self.low) / (self.high - self.low), 0.0, 1.0)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """n points (n, d) in physical units, uniform over the box."""
+        """Uniform random parameter sets over the box.
+
+        Args:
+            rng: the generator drawn from.
+            n: how many sets.
+
+        Returns:
+            (n, d) physical parameters.
+        """
         return self.from_unit(rng.uniform(size=(n, self.dim)))
 
     def cpg_params(self, x, check: bool = True) -> CPGParams:
-        """CPGParams from x (d,) or (N, d) (batch leading), filling the fixed constants."""
+        """The CPG parameters of physical parameter sets, the fixed constants filled in.
+
+        Args:
+            x: (d,) or (N, d) physical parameters.
+            check: validate x first; False skips it, so x may be a tracer (inside jit or vmap).
+
+        Returns:
+            CPGParams with float32 leaves, the batch axes leading.
+
+        Raises:
+            ValueError: as `validate` (when `check`).
+        """
         # check=False skips validation, so x may be a tracer (inside jit or vmap).
         x = jnp.asarray(self.validate(x) if check else x, jnp.float32)
         batch = x.shape[:-1]
@@ -199,7 +282,17 @@ class SearchSpace:
         )
 
     def parse(self, text: str) -> np.ndarray:
-        """x (d,) from "0.5,0.5,...,-0.1" (commas or spaces), validated."""
+        """One parameter set from text.
+
+        Args:
+            text: d numbers separated by commas or spaces, e.g. "0.5,0.5,...,-0.1".
+
+        Returns:
+            x (d,), validated.
+
+        Raises:
+            ValueError: not d numbers, or `validate` refuses them.
+        """
         fields = text.replace("\u2212", "-").replace(",", " ").split()
         if len(fields) != self.dim:
             raise ValueError(
@@ -213,7 +306,18 @@ class SearchSpace:
 
 
 def parse_params(text: str, space: SearchSpace | None = None) -> np.ndarray:
-    """x (d,) parsed from comma- or space-separated text, for the default space unless given."""
+    """One parameter set parsed from comma- or space-separated text.
+
+    Args:
+        text: the numbers, as `SearchSpace.parse` reads them.
+        space: the space; None: `SearchSpace.default()`.
+
+    Returns:
+        x (d,), validated.
+
+    Raises:
+        ValueError: as `SearchSpace.parse`.
+    """
     return (space or SearchSpace.default()).parse(text)
 
 

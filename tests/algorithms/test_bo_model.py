@@ -169,7 +169,7 @@ def test_fit_reports_the_nll_of_the_hypers_it_returns(iters):
 
 
 def test_lapack_threads_is_scoped():
-    lib = gp._scipy_openblas()
+    lib = gp.scipy_openblas()
     if lib is None:
         pytest.skip("scipy has no bundled OpenBLAS here")
     before = lib.scipy_openblas_get_num_threads()

@@ -113,7 +113,7 @@ import sys
 import numpy as np
 
 from mjxcpg.algorithms import make
-from mjxcpg.search import run_search
+from mjxcpg.search.loop import run_search
 
 def sphere(U):
     return {"reward": -np.sum((U - 0.65) ** 2, axis=1) / U.shape[1]}
@@ -184,14 +184,14 @@ def test_a_used_state_cannot_be_asked_again(name):
 def hide(monkeypatch, module: str) -> None:
     """Make `module` look uninstalled to the peers (hiding it in sys.modules instead would upset
     scipy, which looks there for torch)."""
-    real = peers._import
+    real = peers.import_extra
 
     def without(mod):
         if mod == module:
             raise ImportError(f"No module named {mod!r}")
         return real(mod)
 
-    monkeypatch.setattr(peers, "_import", without)
+    monkeypatch.setattr(peers, "import_extra", without)
 
 
 @pytest.mark.parametrize(

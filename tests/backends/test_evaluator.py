@@ -202,7 +202,7 @@ def test_more_rows_than_the_largest_bucket(mjx_short, space):
 def test_batch_is_split_over_both_cpu_devices(mjx_short, space):
     """The walks' state lives half on each of the two host devices conftest asks XLA for."""
     impl = mjx_short.impl
-    p = impl.place(mjx_short._params(space.sample(np.random.default_rng(1), 4)))
+    p = impl.place(mjx_short.cpg_params(space.sample(np.random.default_rng(1), 4)))
     state, _ = impl.program(4)(p, impl.blank(4), impl.place(np.ones(4, bool)), SHORT.horizon)
     shards = state.data.qpos.addressable_shards
     assert len(jax.devices()) == 2 and {s.device for s in shards} == set(jax.devices())
@@ -223,7 +223,7 @@ def test_non_finite_controls_are_a_diverged_fall(backend, space):
 
 def test_use_cpu_cores_sets_device_count_before_jax_starts():
     code = (
-        "from mjxcpg.devices import use_cpu_cores; use_cpu_cores(3); "
+        "from mjxcpg.runtime.devices import use_cpu_cores; use_cpu_cores(3); "
         "import jax; print(jax.device_count())"
     )
     env = {k: v for k, v in __import__("os").environ.items() if k != "XLA_FLAGS"}

@@ -1,4 +1,4 @@
-"""One batch over several processes (`mjxcpg.distributed`): the settings' checks, and two
+"""One batch over several processes (`mjxcpg.runtime.distributed`): the settings' checks, and two
 processes on this host walking one batch, each returning the whole result, equal bit for bit to
 one process with as many devices (two: conftest's XLA host devices)."""
 
@@ -28,13 +28,13 @@ TIMEOUT_S = 480
 
 WORKER = r"""
 import json, sys
-from mjxcpg import cache, distributed
+from mjxcpg.runtime import cache, distributed
 cache.configure()
 on = distributed.initialize_from_env()
 import jax, numpy as np
 from mjxcpg.errors import UsageError
 from mjxcpg.evaluator import Evaluator
-from mjxcpg.rollout import WalkConfig
+from mjxcpg.walk.rollout import WalkConfig
 walk, buckets, chunk = json.loads(sys.argv[3])
 x = np.load(sys.argv[1])
 ev = Evaluator(backend="auto", cfg=WalkConfig(**walk), buckets=buckets, chunk=chunk)
@@ -42,7 +42,8 @@ res = ev(x)
 # the whole pool state, spread over both processes, gathered whole to each (as a pool shrink does)
 start = ev.impl.blank(4)
 back = distributed.to_host(start)
-want = jax.tree.map(lambda a: np.broadcast_to(np.asarray(a), (4, *np.shape(a))), ev.impl._start)
+one = ev.impl.start_state
+want = jax.tree.map(lambda a: np.broadcast_to(np.asarray(a), (4, *np.shape(a))), one)
 whole = all(np.array_equal(a, b) for a, b in zip(jax.tree.leaves(back), jax.tree.leaves(want)))
 whole = whole and not all(a.is_fully_addressable for a in jax.tree.leaves(start))
 try:  # one process given another batch: refused on every process

@@ -129,12 +129,12 @@ def test_the_mjx_chunk_program_equals_the_plain_jit_bit_for_bit(space):
     ev = Evaluator(space=space, backend="mjx", cfg=WalkConfig(horizon=30), buckets=(4,), chunk=20)
     impl = ev.impl
     x = space.sample(np.random.default_rng(3), 4)
-    p = impl.place(ev._params(x))
+    p = impl.place(ev.cpg_params(x))
     fresh = impl.place(np.ones(4, bool))
     state = impl.blank(4)
     stored = impl.program(4)
-    out = stored(p, state, fresh, impl._horizon)
-    a, b = jax.tree.leaves(out), jax.tree.leaves(impl._jit(p, state, fresh, impl._horizon))
+    out = stored(p, state, fresh, impl.horizon)
+    a, b = jax.tree.leaves(out), jax.tree.leaves(impl.jitted_chunk(p, state, fresh, impl.horizon))
     assert len(a) == len(b)
     for u, v in zip(a, b, strict=True):
         assert np.array_equal(np.asarray(u), np.asarray(v), equal_nan=True)

@@ -10,34 +10,18 @@ The model per batch, in `ask` (so the last `tell` of a run costs nothing):
 - refit: the GP's hyperparameters are refitted (`gp.fit`: L-BFGS warm-started from the last fit
   for `fit_iters_warm` = 5 iterations; cold for `fit_iters_cold` = 50 the first time) only when
   the data have grown by `refit_growth` (25 %) since the last fit: at n = 300, 400, 500, 650,
-  850, 1100 in a 1200 run, 6 fits instead of 18, the large-n ones being the ones skipped.
-  Between refits the hyperparameters and the reward standardisation stay those of the last fit.
-  5 warm iterations, not 10: on the refit states of a 1200 run, scored by a model refitted with
-  30 iterations, the batches of 3, 5 and 10-iteration fits were alike (first point's UCB within
-  2 %); 50 cold iterations ended within 0.001 nats of 100.
+  850, 1100 in a 1200 run. Between refits the hyperparameters and the reward standardisation
+  stay those of the last fit.
 - the points a refit fits to: all of them up to `fit_subset` (512), beyond it 512 drawn
   uniformly (`fit_rows`, seeded by n), standardised by all of them; the posterior is always
-  conditioned on all n. Each L-BFGS iteration costs a factorisation and an inverse of the Gram
-  matrix it fits, ~0.2 s at the 1280 bucket and ~0.02 s at 512, so a refit due at n = 1200
-  takes ~0.15 s instead of ~1.3 s, and every refit of a run compiles one fit program (512).
-  What BO finds did not drop: sets >= 0.07 at 1200 evaluations, seeds 0-9, median 299
-  [IQR 260, 327] against 302 [259, 383] fitting all points (two-sided Mann-Whitney p = 0.85);
-  a test bounds the subset's first-point acquisition loss at 5 % (measured 2-4 %).
+  conditioned on all n. Every refit of a run then compiles one fit program (512).
 - conditioning: after a refit the Gram matrix is factorised afresh (`gp.condition`); between
   refits the new batch enters by a rank-q block update of the cached K^-1 (`gp.extend`), exact
   in exact arithmetic (a test holds it to the fresh factorisation).
 - the batch: `maximise.propose`, its gradient ascent in float32 (`ascent_dtype`) where the
   Gram matrix is well conditioned enough, everything it returns float64.
-LAPACK runs single-threaded during an ask (`gp.lapack_threads`). `benchmarks/bench_bo.py` at
-n = 1200, medians on 2 cores, idle (load 1.5), against this module before the fit subset
-(e549927) interleaved in one process: an ask with a refit due 0.72 s, was 2.00 s; the default
-ask (no refit, rank-q update, batch of 50) 0.38 s; a whole 1200 run on the bench's synthetic
-reward 0.47 s per ask. An earlier round against 8e7dbb9 (load 1.5 / 5.3): the default ask
-0.42 / 0.53 s, was 0.76 / 1.62 s. docs/speed.md has the levers one by one. Earlier (8.7x
-with 1024 candidates instead of 4096 and the rank-q update, load ~7), what BO finds did not
-drop: sets >= 0.07 in 1200 native walks of `assets/nao/nao_v1.xml`, seeds 0, 1, 2: 81, 182,
-452 (69, 56, 134 at least 0.05 apart in the cube); before, refitting every batch and 4096
-candidates: 26, 92, 159.
+LAPACK runs single-threaded during an ask (`gp.lapack_threads`). Why these settings, and what
+they cost and find: docs/measurements.md.
 
 float64 and shapes: see `gp.py`. Every GP computation here runs inside `jax.enable_x64(True)`
 on data padded to a bucket, so `condition`, `extend` and `propose` compile once per bucket
@@ -74,7 +58,7 @@ class BOOptions(Options):
     acquisition: str = "ucb"
     line: float = 0.07  # the level-set acquisition's standard line (reward units)
     beta: float = 1.96  # the level-set acquisition's sigma weight
-    n_candidates: int = 1024  # 4096: batch within 4 % (bench_bo), 13.5 GFLOP to score, not 3.4
+    n_candidates: int = 1024  # scored candidates per batch (docs/measurements.md)
     n_best: int = 32
     pool_size: int = 512
     n_starts: int = 8

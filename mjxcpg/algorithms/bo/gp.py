@@ -13,16 +13,14 @@ a few dozen points in 10-D (some lengthscales at 0.05, others at the bound), whi
 re-propose the incumbent.
 
 Speed. GPJax's own `conjugate_mll` builds the Gram matrix pair by pair and differentiates
-through the Cholesky factorisation: measured here at n = 1200, 0.4 s for the value and
-0.7-1.2 s per gradient (a 200-step Adam fit took ~75 s). The objective handed to
-`gpx.fit_lbfgs` here is the same log marginal likelihood (a test holds it equal to
-`gpx.objectives.conjugate_mll` to 1e-8), with a vectorised Gram matrix and the gradient with
-respect to it written out, dNLL/dK = (K^-1 - a a^T) / 2 with a = K^-1 r: one factorisation and
-one inverse per evaluation (~0.1-0.2 s at the n = 1280 bucket) instead of reverse-mode
-Cholesky. Prediction uses the same explicit K^-1, so the acquisition's variance term is one
-matrix product. jaxlib's CPU Cholesky and triangular solves are LAPACK calls into scipy's
-OpenBLAS; BO makes them single-threaded while it asks (`lapack_threads`), which on shared cores
-is 3-40x faster than on OpenBLAS's two spin-waiting threads (a 1280-point Cholesky, load 7).
+through the Cholesky factorisation. The objective handed to `gpx.fit_lbfgs` here is the same log
+marginal likelihood (a test holds it equal to `gpx.objectives.conjugate_mll` to 1e-8), with a
+vectorised Gram matrix and the gradient with respect to it written out, dNLL/dK =
+(K^-1 - a a^T) / 2 with a = K^-1 r: one factorisation and one inverse per evaluation instead of
+reverse-mode Cholesky. Prediction uses the same explicit K^-1, so the acquisition's variance
+term is one matrix product. jaxlib's CPU Cholesky and triangular solves are LAPACK calls into
+scipy's OpenBLAS; BO makes them single-threaded while it asks (`lapack_threads`), since
+OpenBLAS's threads spin-wait on each other on shared cores (docs/measurements.md).
 
 float64, locally. The GP needs float64 (Gram matrices with a 1e-6 noise floor have condition
 numbers ~1e10), while the MJX rollouts in the same process must stay float32. jax 0.9.2 has a
@@ -67,8 +65,14 @@ NOISE_BOUNDS = (1e-6, 1.0)  # noise *variance*, in standardised reward units
 
 
 @functools.cache
-def _scipy_openblas():
-    """scipy's bundled OpenBLAS, which serves jaxlib's CPU LAPACK calls; None where absent."""
+def scipy_openblas():
+    """scipy's bundled OpenBLAS, which serves jaxlib's CPU LAPACK calls.
+
+    Returns:
+        The library's `ctypes.CDLL` handle (the one scipy.linalg loaded), with
+        `scipy_openblas_get_num_threads` / `scipy_openblas_set_num_threads`; None where scipy
+        ships no OpenBLAS.
+    """
     libs = os.path.join(os.path.dirname(scipy.__file__), os.pardir, "scipy.libs")
     for path in sorted(glob.glob(os.path.join(libs, "libscipy_openblas*.so"))):
         lib = ctypes.CDLL(path)  # already loaded by scipy.linalg: the same handle
@@ -82,11 +86,13 @@ def lapack_threads(n: int):
     """LAPACK (Cholesky, triangular solves) on `n` threads inside the block, restored after.
 
     jaxlib's CPU Cholesky and triangular solves call LAPACK from scipy's OpenBLAS, whose
-    threads spin-wait on each other at every block step. On 2 cores shared with other work a
-    1280-point Cholesky took 1-4.7 s on 2 threads and 0.07-0.3 s on one (load 7; 0.7 GFLOP). A
-    process-wide setting while it lasts; a no-op where scipy has no bundled OpenBLAS.
+    threads spin-wait on each other at every block step (docs/measurements.md). A process-wide
+    setting while it lasts; a no-op where scipy has no bundled OpenBLAS.
+
+    Args:
+        n: the number of OpenBLAS threads inside the block.
     """
-    lib = _scipy_openblas()
+    lib = scipy_openblas()
     if lib is None:
         yield
         return
