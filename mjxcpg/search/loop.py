@@ -85,9 +85,16 @@ def check_result(result: Mapping[str, Any], n: int) -> dict[str, np.ndarray]:
 
 
 def _meta(algorithm: Algorithm, seed: int, budget: int, context) -> dict[str, Any]:
+    """The run's meta.json: the algorithm, its options, seed, budget and the walk's context."""
+    from mjxcpg.algorithms.registry import BUILTIN, provenance
+
+    source = {}
+    if BUILTIN.get(algorithm.name) is not type(algorithm):  # a plug-in: where it comes from
+        source = {"algorithm_source": provenance(type(algorithm))}
     return {
         "format": FORMAT,
         "algorithm": algorithm.name,
+        **source,
         "options": algorithm.options,
         "seed": seed,
         "dim": algorithm.dim,

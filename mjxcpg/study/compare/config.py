@@ -32,7 +32,7 @@ class CompareConfig:
     """Everything that decides a comparison's results.
 
     Args:
-        algos: the algorithms compared (names in `algorithms.ALGORITHMS`), or a comma-separated
+        algos: the algorithms compared (any name `algorithms.resolve` takes), or a comma-separated
             string of them.
         budget: evaluations per run.
         seeds: independent repetitions per algorithm, seeds 0 .. seeds-1.
@@ -99,8 +99,8 @@ class CompareConfig:
         self._check_options()
 
     def _check_algos(self) -> None:
-        """Normalise `algos` to a tuple of known, distinct names."""
-        from mjxcpg.algorithms import ALGORITHMS
+        """Normalise `algos` to a tuple of known, distinct names with distinct directories."""
+        from mjxcpg.algorithms import ALGORITHMS, check_name, dir_name
 
         if isinstance(self.algos, str):
             self.algos = tuple(a for a in self.algos.split(",") if a)
@@ -109,13 +109,14 @@ class CompareConfig:
                 f"algos must name at least one algorithm; valid names: {', '.join(ALGORITHMS)}"
             )
         self.algos = tuple(self.algos)
-        unknown = [a for a in self.algos if a not in ALGORITHMS]
-        if unknown:
-            raise UsageError(
-                f"unknown algorithm(s) {unknown}; valid names: {', '.join(sorted(ALGORITHMS))}"
-            )
+        for a in self.algos:
+            check_name(a)
         if len(set(self.algos)) != len(self.algos):
             raise UsageError(f"algos names an algorithm twice: {list(self.algos)}")
+        dirs = [dir_name(a) for a in self.algos]
+        same = sorted({a for a, d in zip(self.algos, dirs, strict=True) if dirs.count(d) > 1})
+        if same:
+            raise UsageError(f"algorithms {same} would share a run directory ({dir_name(same[0])})")
 
     def _check_options(self) -> None:
         """`options` maps compared algorithms to option tables."""
@@ -186,13 +187,16 @@ def run_dir(out: Path, algo: str, seed: int) -> Path:
 
     Args:
         out: the comparison directory.
-        algo: the algorithm's name.
+        algo: the algorithm's name, as given.
         seed: the run's seed.
 
     Returns:
-        `out/<algo>/seed_<seed>`.
+        `out/<algorithm directory>/seed_<seed>`, the directory the name's file-system-safe form
+        (`algorithms.dir_name`: `evosax:SNES` -> `evosax-SNES`; built-in names unchanged).
     """
-    return Path(out) / algo / f"seed_{seed}"
+    from mjxcpg.algorithms.registry import dir_name
+
+    return Path(out) / dir_name(algo) / f"seed_{seed}"
 
 
 def load_config(out: str | Path) -> CompareConfig:
