@@ -20,7 +20,7 @@ so mutations near a face are not piled onto it; the reflected child is what is e
 what evosax stores (Lamarckian repair).
 
 A generation cut short by the budget is evaluated and recorded but never told (see
-`mjxcpg.search`): selection never sees a partial population.
+`mjxcpg.search.loop`): selection never sees a partial population.
 """
 
 from __future__ import annotations

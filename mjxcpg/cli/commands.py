@@ -83,9 +83,9 @@ def cmd_search(args) -> int:
     from mjxcpg.algorithms import budget_fits
     from mjxcpg.algorithms import build as algorithm
     from mjxcpg.search.loop import check_out_dir, run_search
-    from mjxcpg.walk.space import SearchSpace
+    from mjxcpg.search.objective import search_space
 
-    space = SearchSpace.default()
+    space = search_space(args.open)
     algo = algorithm(args.algo, space.dim, _options(args.option))
     budget_fits(algo, args.budget)
     check_out_dir(args.out, args.resume)
@@ -147,6 +147,7 @@ def _compare_config(args) -> CompareConfig:
             "model": str(args.model) if args.model is not None else None,
             "cpg_start": args.cpg_start,
             "objective": args.objective,
+            "open": tuple(args.open) if args.open is not None else None,
         }.items()
         if v is not None
     }

@@ -182,13 +182,28 @@ def _add_render_model(sub) -> None:
     r.set_defaults(func=walks.cmd_render_model)
 
 
+def _open_option(p: argparse.ArgumentParser, default=()) -> None:
+    """--open: controller constants searched beside the report's 10 parameters."""
+    p.add_argument(
+        "--open",
+        type=_names,
+        default=default,
+        help="controller constants to search too, comma-separated among kf,k (default none: "
+        "the report's 10 parameters)",
+    )
+
+
 def _add_evaluate(sub) -> None:
     """mjxcpg evaluate."""
     e = sub.add_parser("evaluate", help="walk one parameter set and print its reward")
     which = e.add_mutually_exclusive_group(required=True)
-    which.add_argument("--params", help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units")
+    which.add_argument(
+        "--params",
+        help="GAIN1..GAIN6,BIAS1..BIAS4 comma-separated, physical units (then kf, k where --open)",
+    )
     which.add_argument("--best", type=Path, help="the best set of a search run directory")
     _walk_options(e, run=True)
+    _open_option(e, default=None)
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.add_argument("--render", type=Path, help="write the walk as a GIF (or .png frame strip)")
     e.add_argument("--plot", type=Path, help="PNG of joint targets, measured angles, feet path")
@@ -211,6 +226,7 @@ def _add_sweep(sub) -> None:
     s.add_argument("--out", type=Path, default=Path("runs/sweep"))
     s.add_argument("--render-best", action="store_true", help="GIF of the best walking set")
     _walk_options(s)
+    _open_option(s)
     _objective_option(s)
     s.set_defaults(func=walks.cmd_sweep)
 
@@ -227,6 +243,7 @@ def _add_compare(sub, algos: str) -> None:
     c.add_argument("--seeds", type=_positive, help=f"independent repetitions (default {seeds})")
     _walk_options(c, defaults=False)  # unset: the --config file's value, else the default
     _objective_option(c, default=None)
+    _open_option(c, default=None)
     c.add_argument("--config", type=Path, help="TOML settings, e.g. experiments/report.toml")
     c.add_argument("--out", type=Path, default=Path("runs/compare"))
     c.add_argument("--resume", action="store_true", help="continue an interrupted comparison")
@@ -262,6 +279,7 @@ def _add_search(sub, algos: str) -> None:
     q.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     q.add_argument("--option", action="append", help="algorithm option KEY=VALUE (repeatable)")
     _walk_options(q)
+    _open_option(q)
     _objective_option(q)
     q.set_defaults(func=commands.cmd_search)
 

@@ -13,7 +13,8 @@ from pathlib import Path
 from mjxcpg import validate
 from mjxcpg.cli.commands import EXIT_NOTHING, EXIT_OK, evaluator, say
 from mjxcpg.errors import UsageError
-from mjxcpg.search.context import check_same_model, walk_context
+from mjxcpg.runtime.files import write_text
+from mjxcpg.search.context import check_same_model, run_space, walk_context
 from mjxcpg.search.history import History
 from mjxcpg.search.objective import check_model, default_walk, make_evaluator
 from mjxcpg.study.robustness import recheck
@@ -41,7 +42,8 @@ def _run_walk(args, h) -> None:
 
 
 def _best_of_run(args):
-    """The physical parameters of the best evaluation recorded in a search run directory."""
+    """The best evaluation recorded in a search run directory: its physical parameters and the
+    run's own search space."""
     run = args.best
     h = History.load(run)
     _run_walk(args, h)
@@ -49,7 +51,7 @@ def _best_of_run(args):
         raise UsageError(f"{run} holds no evaluated parameter sets")
     i = int(h["reward_told"].argmax())  # the told reward: a NaN is never the best
     say(f"best of {run}: evaluation {i}, recorded reward {h.reward[i]:+.4f}")
-    return h["params"][i]
+    return h["params"][i], run_space(h.meta)
 
 
 # ------------------------------------------------------------------ evaluate
@@ -124,13 +126,15 @@ def _write_walk(args, ev, trace, space, view_seconds: float | None) -> None:
 
 def cmd_evaluate(args) -> int:
     """mjxcpg evaluate: walk one parameter set (given, or a run's best) and print its reward."""
+    from mjxcpg.search.objective import search_space
     from mjxcpg.walk import gait
-    from mjxcpg.walk.space import SearchSpace
 
-    space = SearchSpace.default()
     if args.best is not None:
-        x = _best_of_run(args)
+        if args.open is not None:
+            raise UsageError("--open goes with --params: --best walks in its run's own space")
+        x, space = _best_of_run(args)
     else:
+        space = search_space(args.open)
         args.horizon = args.horizon or default_walk().horizon
         try:
             x = space.validate(space.parse(args.params)[None])[0]
@@ -155,8 +159,11 @@ def cmd_sweep(args) -> int:
 
     validate.new_dir(args.out, "sweep directory")
     check_model(args.model)
+    from mjxcpg.search.objective import search_space
+
+    space = search_space(args.open)
     summary = run_sweep(
-        evaluator(args), args.n, args.seed, args.out, args.render_best, args.objective
+        evaluator(args, space), args.n, args.seed, args.out, args.render_best, args.objective
     )
     print("\n".join(report(summary)))
     return EXIT_OK
@@ -177,11 +184,13 @@ def cmd_robustness(args) -> int:
         say(f"no parameter set in {args.run} reached {args.line}")
         return EXIT_NOTHING
     # Per-walk perturbed models need mujoco.batch: the native backend, whatever the run used.
-    ev = make_evaluator("native", args.horizon, args.model, cpg_start=args.cpg_start)
+    ev = make_evaluator(
+        "native", args.horizon, args.model, run_space(h.meta), cpg_start=args.cpg_start
+    )
     out = recheck(ev, x, trials=args.trials, seed=args.seed)
     out["line"], out["n_sets"] = args.line, len(x)
     out["context"] = walk_context(ev)
-    path.write_text(json.dumps(out, indent=1))
+    write_text(path, json.dumps(out, indent=1))
     print(
         f"{len(x)} sets >= {args.line}, {args.trials} perturbed walks each: "
         f"fell {out['fell_fraction']:.1%}, still >= 0.07 {out['fraction_at_or_above_0.07']:.1%}, "

@@ -35,6 +35,7 @@ import numpy as np
 
 from mjxcpg.errors import RunError, UsageError
 from mjxcpg.runtime.files import json_scalar, replaced
+from mjxcpg.search.context import run_space
 
 # Optuna's RDB storage on SQLite, and its journal file.
 SQLITE_FORMATS = (".db", ".sqlite")
@@ -156,12 +157,7 @@ def distributions(history) -> dict:
     """One FloatDistribution per searched parameter, over the run's search range."""
     from optuna.distributions import FloatDistribution
 
-    from mjxcpg.walk.space import SearchSpace
-
-    try:
-        space = SearchSpace.from_config(history.meta["space"])
-    except (KeyError, TypeError, ValueError):  # a run without a recorded space: the default
-        space = SearchSpace.default()
+    space = run_space(history.meta)
     if space.dim != int(history.meta["dim"]):
         raise RunError(
             f"{history.path}: {history.meta['dim']} dimensions, but its space has {space.dim}"
@@ -268,13 +264,7 @@ def _insert(storage, name: str, trials) -> bool:
 
 def _from_unit(history, U) -> np.ndarray:
     """Physical parameters of a run that recorded only its cube points."""
-    from mjxcpg.walk.space import SearchSpace
-
-    try:
-        space = SearchSpace.from_config(history.meta["space"])
-    except (KeyError, TypeError, ValueError):
-        space = SearchSpace.default()
-    return space.from_unit(U)
+    return run_space(history.meta).from_unit(U)
 
 
 def _storage(path: Path, journal: bool):

@@ -2,12 +2,12 @@
 
 One row per evaluation: algorithm, seed, index, batch, every searched parameter in physical
 units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged, the
-gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.gait`) and the
+gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.walk.gait`) and the
 wall time of the batch it was walked in. A comparison gives the rows of every run in it,
 algorithm by algorithm, seed by seed.
 
 The same command writes Optuna storage for optuna-dashboard when the file ends in .db, .sqlite
-or .log (`mjxcpg.studies`); this module finds the runs and checks the file for both.
+or .log (`mjxcpg.export.optuna`); this module finds the runs and checks the file for both.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 
 from mjxcpg.errors import UsageError
 from mjxcpg.export import optuna as studies
+from mjxcpg.search.context import run_space
 from mjxcpg.walk.gait import GAIT_FIELDS
 
 # the report's outcome (under --objective walk, `reward` is the objective and `report_reward` the
@@ -45,12 +46,7 @@ PARQUET_EXTRA = 'pip install "mjxcpg[table]" (pandas and pyarrow)'
 
 def _param_names(meta: dict, d: int) -> list[str]:
     """The run's parameter names in its space's order (meta.json's keys are sorted)."""
-    from mjxcpg.walk.space import SearchSpace
-
-    try:
-        names = list(SearchSpace.from_config(meta["space"]).names)
-    except (KeyError, TypeError, ValueError):  # a run without a recorded space: the default
-        names = list(SearchSpace.default().names)
+    names = list(run_space(meta).names)
     return names if len(names) == d else [f"p{i}" for i in range(d)]
 
 

@@ -157,16 +157,6 @@ def _inline_svg(text: str) -> str:
     return re.sub(r"<metadata>.*?</metadata>\s*", "", text, flags=re.S)
 
 
-def run_space(meta: dict):
-    """The search space a run recorded in its meta, or the default space where it has none."""
-    from mjxcpg.walk.space import SearchSpace
-
-    try:
-        return SearchSpace.from_config(meta["space"])
-    except (KeyError, TypeError, ValueError):  # a run without a recorded space: the default
-        return SearchSpace.default()
-
-
 def first_walk(src: Source) -> dict:
     """The walk settings (horizon, control step, CPG start) the first run recorded, or {}."""
     return next((h.meta.get("walk") or {} for runs in src.runs.values() for h in runs), {})

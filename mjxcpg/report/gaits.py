@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjxcpg.report.data import run_space
 from mjxcpg.runtime.files import json_scalar
+from mjxcpg.search.context import run_space
 
 GAITS = 3  # best gaits shown per algorithm
 # The animations: small and cheap (software OpenGL renders them on the CPU), the whole walk.

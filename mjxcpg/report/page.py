@@ -33,7 +33,7 @@ from pathlib import Path
 
 from mjxcpg.errors import RunError, UsageError
 from mjxcpg.report.cards import gaits_html
-from mjxcpg.report.data import Source, load, recorded_model, run_space
+from mjxcpg.report.data import Source, load, recorded_model
 from mjxcpg.report.gaits import FPS, FRAME_HEIGHT, FRAME_WIDTH, GAITS, Gait, animate, best_gaits
 from mjxcpg.report.html import CSS, escape
 from mjxcpg.report.sections import (
@@ -44,6 +44,7 @@ from mjxcpg.report.sections import (
     version,
 )
 from mjxcpg.runtime.files import write_text
+from mjxcpg.search.context import run_space
 
 # What this module offers; the reading and the gaits are re-exported from `report.data` and
 # `report.gaits`, where they live.

@@ -80,3 +80,21 @@ def check_same_model(history, model_path) -> None:
             f"{history.path} was walked on {saved.get('file')} (sha256 {saved['sha256'][:12]}), "
             f"not {given['file']} (sha256 {given['sha256'][:12]}); pass --model with its file"
         )
+
+
+def run_space(meta: dict):
+    """The search space a run recorded in its meta.
+
+    Args:
+        meta: a run's meta.json.
+
+    Returns:
+        Its `SearchSpace` (with its opened constants, ranges and fixed values); the report's
+        default space for a run that recorded none (older runs).
+    """
+    from mjxcpg.walk.space import SearchSpace
+
+    try:
+        return SearchSpace.from_config(meta["space"])
+    except (KeyError, TypeError, ValueError):  # a run without a recorded space: the default
+        return SearchSpace.default()

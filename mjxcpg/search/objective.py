@@ -53,6 +53,27 @@ def check_model(model_path: str | os.PathLike | None) -> dict[str, str]:
     return model_identity(model_path)
 
 
+def search_space(open=()):
+    """The report's search space with the controller constants `open` searched too.
+
+    Args:
+        open: "kf" (the oscillators' time-constant scale) and/or "k" (the hip-pitch feedback
+            gain), in that order; their ranges are `walk.space.CONSTANTS`'.
+
+    Returns:
+        A `SearchSpace` of 10 + len(open) parameters.
+
+    Raises:
+        UsageError: `open` names anything else, or a name twice.
+    """
+    from mjxcpg.walk.space import SearchSpace
+
+    try:
+        return SearchSpace.default(open=tuple(open or ()))
+    except (TypeError, ValueError) as err:
+        raise UsageError(f"--open {','.join(map(str, open or ()))}: {err}") from None
+
+
 def make_evaluator(
     backend: str = "auto",
     horizon: int | None = None,

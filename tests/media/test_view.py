@@ -74,7 +74,7 @@ def display():
             pytest.skip(f"Xvfb did not start (exit code {xvfb.poll()})")
         name = f":{number}"
         probe = subprocess.run(
-            [sys.executable, "-c", "from mjxcpg.view import check_display; check_display()"],
+            [sys.executable, "-c", "from mjxcpg.media.view import check_display; check_display()"],
             env=_env(name),
             capture_output=True,
             text=True,

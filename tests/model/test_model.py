@@ -174,9 +174,9 @@ def test_mjx_batch_of_300_completes_under_timeout(tmp_path):
         """
         import jax, jax.numpy as jnp, numpy as np
         from mujoco import mjx
-        from mjxcpg.devices import batch_sharding
-        from mjxcpg.robot import load_model
-        from mjxcpg.rollout import stand_data
+        from mjxcpg.runtime.devices import batch_sharding
+        from mjxcpg.model.robot import load_model
+        from mjxcpg.walk.rollout import stand_data
         m = load_model()
         mx, d0 = mjx.put_model(m), stand_data(m)
         def walk(d):

@@ -21,7 +21,7 @@ def test_an_explicit_cache_directory_wins(monkeypatch, tmp_path):
 
 def test_quiet_loader_drops_only_the_loaders_lines():
     code = (
-        "import os, sys; from mjxcpg import cache; cache.quiet_loader(); "
+        "import os, sys; from mjxcpg.runtime import cache; cache.quiet_loader(); "
         "os.write(2, b'E1214 cpu_aot_loader.cc:220] Loading XLA:CPU AOT result. SIGILL\\n'); "
         "os.write(2, b'W1214 pjrt_executable.cc:642] Assume version compatibility.\\n'); "
         "os.write(2, b'a real warning\\n'); print('stdout kept'); "

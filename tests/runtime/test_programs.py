@@ -17,8 +17,8 @@ SCRIPT = textwrap.dedent(
     """
     import sys, warnings
     import jax, jax.numpy as jnp, numpy as np
-    from mjxcpg import programs
-    from mjxcpg.devices import batch_sharding
+    from mjxcpg.runtime import programs
+    from mjxcpg.runtime.devices import batch_sharding
 
     def fn(args):
         a, b = args["a"], args["b"]

@@ -274,8 +274,8 @@ def test_another_process_holding_the_run_is_named_and_a_killed_one_leaves_no_loc
         [
             sys.executable,
             "-c",
-            "import sys, time; from mjxcpg.lock import DirLock; DirLock(sys.argv[1]).acquire();"
-            " print('held', flush=True); time.sleep(60)",
+            "import sys, time; from mjxcpg.runtime.lock import DirLock; "
+            "DirLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)",
             str(tmp_path),
         ],
         stdout=subprocess.PIPE,

@@ -45,6 +45,8 @@ class CompareConfig:
             dropped (the budget itself if none is left).
         lines: the reward lines counted (the walking line is always added, `all_lines`).
         options: per algorithm, options passed to its constructor.
+        open: controller constants searched beside the report's 10 parameters ("kf", "k";
+            `objective.search_space`), or a comma-separated string of them.
 
     Raises:
         UsageError: an unknown or repeated algorithm, a bad number, objective, backend or
@@ -62,12 +64,19 @@ class CompareConfig:
     checkpoints: tuple[int, ...] = (300, 600, 900, 1200)
     lines: tuple[float, ...] = STANDARD_LINES
     options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
+    open: tuple[str, ...] = ()  # controller constants searched too (kf, k)
 
     def __post_init__(self):
         from mjxcpg.search.objective import check_objective, default_walk
         from mjxcpg.validate import backend, positive_int
 
         self._check_algos()
+        if isinstance(self.open, str):
+            self.open = tuple(a for a in self.open.split(",") if a)
+        if not isinstance(self.open, list | tuple):
+            raise UsageError(f"open must be a list of constants (kf, k), got {self.open!r}")
+        self.open = tuple(self.open)
+        self.space()  # an unknown or repeated constant is refused here
         if self.horizon is None:
             self.horizon = default_walk().horizon
         for name in ("budget", "seeds", "horizon"):
@@ -129,6 +138,12 @@ class CompareConfig:
         bad = set(self.options) - set(self.algos)
         if bad:
             raise UsageError(f"options given for algorithms not compared: {sorted(bad)}")
+
+    def space(self):
+        """The comparison's search space (`objective.search_space` of `open`)."""
+        from mjxcpg.search.objective import search_space
+
+        return search_space(self.open)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> CompareConfig:

@@ -51,10 +51,9 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False, shard: Shard | No
     from mjxcpg.search.history import History
     from mjxcpg.search.objective import check_model
     from mjxcpg.validate import new_dir
-    from mjxcpg.walk.space import SearchSpace
 
     shard = shard or Shard()
-    dim = SearchSpace.default().dim
+    dim = cfg.space().dim
     algs = {}
     for name in cfg.algos:
         algs[name] = algorithm(name, dim, dict(cfg.options.get(name, {})))
@@ -133,7 +132,9 @@ def run_compare(
     algs = check(cfg, out, resume, shard)
     runs = shard_runs(cfg, shard)
     if evaluator is None:
-        evaluator = make_evaluator(cfg.backend, cfg.horizon, cfg.model, cpg_start=cfg.cpg_start)
+        evaluator = make_evaluator(
+            cfg.backend, cfg.horizon, cfg.model, cfg.space(), cpg_start=cfg.cpg_start
+        )
     objective = make_objective(evaluator, cfg.objective)
     out.mkdir(parents=True, exist_ok=True)
     lock = DirLock(out)
