@@ -121,7 +121,12 @@ def _print_shown(shown) -> None:
         say(f"left out damaged run {d}")
     for m in shown.missing:
         say(f"not finished: {m}")
+    from mjxcpg.study.compare.leaderboard import leaderboard_table
+
     print(format_table(shown.rows, shown.cfg))
+    if len(shown.board) > 1:
+        print()
+        print(leaderboard_table(shown.board, shown.cfg).text())
     extras = format_extras(shown.extras, shown.cfg)
     if extras:
         print()

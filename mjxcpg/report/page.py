@@ -39,6 +39,7 @@ from mjxcpg.report.html import CSS, escape
 from mjxcpg.report.sections import (
     counts_html,
     extras_html,
+    leaderboard_html,
     settings_html,
     tests_html,
     version,
@@ -148,6 +149,7 @@ def page(
     nav = "".join(
         f'<a href="#{a}">{t}</a>'
         for a, t in (
+            ("leaderboard", "Leaderboard"),
             ("counts", "Counts"),
             ("figure", "Figure"),
             ("tests", "Rank tests"),
@@ -165,6 +167,8 @@ def page(
         f'<p class="sub">{escape(sub)}</p>',
         f"<nav>{nav}</nav>",
         *(f'<div class="note">{escape(m)}</div>' for m in notes),
+        '<h2 id="leaderboard">Leaderboard</h2>',
+        leaderboard_html(shown),
         '<h2 id="counts">Counts at the lines</h2>',
         counts_html(shown),
         extras_html(shown),

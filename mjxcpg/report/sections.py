@@ -112,6 +112,19 @@ def counts_html(shown) -> str:
     return Table(head, body, titles=titles).html() + note
 
 
+def leaderboard_html(shown) -> str:
+    """The leaderboard: the algorithms ranked by walking sets at the budget, best first."""
+    from mjxcpg.study.compare.leaderboard import leaderboard_table
+
+    if len(shown.board) < 2:
+        return "<p>One algorithm: nothing to rank.</p>"
+    table = leaderboard_table(shown.board, shown.cfg)
+    return (
+        f"<p>{escape(table.title)}.</p>"
+        + Table(table.columns, table.rows, note=table.note, align=table.align).html()
+    )
+
+
 def extras_html(shown) -> str:
     """What a count cannot show: distinct walking gaits and repeats per algorithm (median [IQR]
     over seeds, the per-seed values on hover); "" where the comparison has none."""

@@ -27,7 +27,8 @@ Settings can come from a TOML file (`experiments/report.toml`); command-line opt
 The package, one job per module: `config` (CompareConfig, TOML, config.json, Shard, run lists),
 `runner` (check, run_compare), `progress` (the status line), `results` (rewards, outcomes and
 extra measures read back, transfer checks, count table, rank tests), `text` (the tables as
-text), `figure` (plot) and `shown` (show). Every public name is importable from here.
+text), `leaderboard` (the algorithms ranked by walking sets), `figure` (plot) and `shown`
+(show). Every public name is importable from here.
 """
 
 from mjxcpg.study.compare.config import (
@@ -42,6 +43,7 @@ from mjxcpg.study.compare.config import (
     shard_runs,
 )
 from mjxcpg.study.compare.figure import plot
+from mjxcpg.study.compare.leaderboard import leaderboard, leaderboard_rows, leaderboard_table
 from mjxcpg.study.compare.progress import Progress
 from mjxcpg.study.compare.results import (
     CLAIMS,
@@ -88,6 +90,9 @@ __all__ = [
     "format_extras",
     "format_table",
     "format_tests",
+    "leaderboard",
+    "leaderboard_rows",
+    "leaderboard_table",
     "load_config",
     "load_rewards",
     "native_evaluator",

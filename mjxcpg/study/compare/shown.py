@@ -15,6 +15,7 @@ from mjxcpg.errors import RunError, UsageError
 from mjxcpg.runtime.files import write_text
 from mjxcpg.study.compare.config import CompareConfig, check_same_config, load_config
 from mjxcpg.study.compare.figure import plot
+from mjxcpg.study.compare.leaderboard import leaderboard, leaderboard_rows
 from mjxcpg.study.compare.results import (
     count_table,
     extra_tests,
@@ -38,6 +39,7 @@ class Shown:
         damaged: the damaged runs left out, each a line naming it and why.
         missing: per algorithm, a line saying how many seeds are not (fully) run.
         extras: per algorithm, per seed, the run's `run_extras`.
+        board: the leaderboard (`leaderboard.leaderboard`), best first.
     """
 
     cfg: CompareConfig
@@ -47,6 +49,7 @@ class Shown:
     damaged: list[str]
     missing: list[str] = field(default_factory=list)  # per algorithm, seeds not (fully) run
     extras: dict = field(default_factory=dict)  # per algorithm, per seed: run_extras
+    board: list[dict] = field(default_factory=list)  # the leaderboard, best first
 
 
 def write_csv(path: Path, rows: list[dict]) -> Path:
@@ -73,8 +76,8 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
     Args:
         dirs: the comparison directory, or several holding shards of one comparison.
         skip_damaged: leave damaged runs out (named in `Shown.damaged`) instead of raising.
-        out: where the merged counts.csv, extras.csv, rank_tests.csv (where there are tests)
-            and figure go; default: the first directory.
+        out: where the merged counts.csv, extras.csv, rank_tests.csv (where there are tests),
+            leaderboard.csv and figure go; default: the first directory.
 
     Returns:
         The tables, the files written and the runs left out or unfinished.
@@ -110,6 +113,8 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
     ]
     if tests:
         paths.append(write_csv(out / "rank_tests.csv", tests))
+    board = leaderboard(rows, tests, extras, cfg)
+    paths.append(write_csv(out / "leaderboard.csv", leaderboard_rows(board)))
     paths += plot(rewards, cfg, out)
     n_done = {a: sum(1 for r in runs if len(r) >= cfg.budget) for a, runs in rewards.items()}
     missing = [
@@ -117,4 +122,4 @@ def show(dirs: Path | Sequence[Path], skip_damaged: bool = False, out: Path | No
         for algo in cfg.algos
         if n_done.get(algo, 0) < cfg.seeds
     ]
-    return Shown(cfg, rows, tests, paths, damaged, missing, extras)
+    return Shown(cfg, rows, tests, paths, damaged, missing, extras, board)

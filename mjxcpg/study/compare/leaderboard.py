@@ -1,0 +1,125 @@
+"""The leaderboard: every algorithm of a comparison ranked by its walking gaits at the budget.
+
+An algorithm's score is the number of sets on the walking line (reward >= 0.07 and a walking
+gait) its runs found in the comparison's budget: the median over seeds, with the interquartile
+range. Ties on the median are broken by the mean, then by name. Beside it go the distinct
+walking gaits and the gaits that transfer to the floor panel (median [IQR] over seeds, where
+measured), and which algorithms the rank tests separate it from: those it finds more walking
+sets than, one-sided Mann-Whitney U over seeds, Holm-adjusted p < `ALPHA`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjxcpg.search.counts import WALKING
+from mjxcpg.study.compare.config import CompareConfig
+from mjxcpg.study.tables import Table
+
+__all__ = ["ALPHA", "leaderboard", "leaderboard_rows", "leaderboard_table"]
+
+ALPHA = 0.05  # the family-wise level at which a rank test separates two algorithms
+
+
+def _iqr(values) -> dict | None:
+    if not values:
+        return None
+    v = np.asarray(values, float)
+    q25, med, q75 = np.percentile(v, [25, 50, 75])
+    return {"median": float(med), "q25": float(q25), "q75": float(q75), "mean": float(v.mean())}
+
+
+def leaderboard(
+    rows: list[dict], tests: list[dict], extras: dict, cfg: CompareConfig
+) -> list[dict]:
+    """The algorithms ranked by walking sets at the budget, best first.
+
+    Args:
+        rows: the count table (`results.count_table`).
+        tests: the rank tests (`results.rank_tests` and `results.extra_tests`).
+        extras: per algorithm, each run's `run_extras` (distinct walking gaits, transfers).
+        cfg: the comparison's settings.
+
+    Returns:
+        One dict per algorithm with finished runs: rank, algorithm, seeds, walking (median,
+        q25, q75, mean), distinct_walking and transfers (the same, or None where not measured),
+        and beats: the algorithms it finds more walking sets than at Holm-adjusted p < ALPHA.
+    """
+    at_budget = {
+        r["algorithm"]: r for r in rows if r["line"] == WALKING and r["evaluations"] == cfg.budget
+    }
+    board = []
+    for algo in cfg.algos:
+        if algo not in at_budget:
+            continue
+        per_seed = [int(x) for x in str(at_budget[algo]["per_seed"]).split()]
+        runs = extras.get(algo, [])
+
+        def measure(key, runs=runs):
+            vals = [r.get(key) for r in runs]
+            return _iqr([float(v) for v in vals]) if vals and None not in vals else None
+
+        beats = sorted(
+            t["b"] for t in tests if t["line"] == WALKING and t["a"] == algo and t["p_holm"] < ALPHA
+        )
+        board.append(
+            {
+                "algorithm": algo,
+                "seeds": len(per_seed),
+                "walking": _iqr(per_seed),
+                "distinct_walking": measure("distinct_walking"),
+                "transfers": measure("transfers"),
+                "beats": beats,
+            }
+        )
+    board.sort(key=lambda e: (-e["walking"]["median"], -e["walking"]["mean"], e["algorithm"]))
+    for i, e in enumerate(board, 1):
+        e["rank"] = i
+    return [{"rank": e.pop("rank"), **e} for e in board]
+
+
+def _cell(s: dict | None, seeds: int) -> str:
+    if s is None:
+        return "-"
+    if seeds == 1:
+        return f"{s['median']:.0f}"
+    return f"{s['median']:.1f} [{s['q25']:.1f}, {s['q75']:.1f}]"
+
+
+def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
+    """The leaderboard as a `Table` (text for `show`, HTML for the report, Markdown for docs)."""
+    body = [
+        [
+            str(e["rank"]),
+            e["algorithm"],
+            str(e["seeds"]),
+            _cell(e["walking"], e["seeds"]),
+            _cell(e["distinct_walking"], e["seeds"]),
+            _cell(e["transfers"], e["seeds"]),
+            ", ".join(e["beats"]) or "-",
+        ]
+        for e in board
+    ]
+    return Table(
+        ["rank", "algorithm", "seeds", "walking sets", "distinct walking", "transfer", "beats"],
+        body,
+        title=f"leaderboard: walking sets in {cfg.budget} evaluations, best first",
+        note=(
+            "cells: median [25th, 75th percentile] over seeds; beats: the algorithms it finds "
+            f"more walking sets than (one-sided Mann-Whitney U, Holm-adjusted p < {ALPHA:g})"
+        ),
+        align=("r", "l", "r", "r", "r", "r", "l"),
+    )
+
+
+def leaderboard_rows(board: list[dict]) -> list[dict]:
+    """The leaderboard flattened for leaderboard.csv."""
+    out = []
+    for e in board:
+        row = {"rank": e["rank"], "algorithm": e["algorithm"], "seeds": e["seeds"]}
+        for key in ("walking", "distinct_walking", "transfers"):
+            s = e[key] or {}
+            row |= {f"{key}_{k}": s.get(k) for k in ("median", "q25", "q75")}
+        row["beats"] = " ".join(e["beats"])
+        out.append(row)
+    return out

@@ -1,0 +1,58 @@
+"""The leaderboard: algorithms ranked by walking sets at the budget, with what the rank tests
+separate, distinct walking gaits and transfers beside."""
+
+import csv
+
+from mjxcpg.cli.main import main
+from mjxcpg.study.compare import CompareConfig, leaderboard, leaderboard_table
+
+FAST = ["--backend", "native", "--horizon", "5"]
+
+
+def _rows(counts: dict[str, list[int]], budget: int) -> list[dict]:
+    """Count-table rows at the walking line, one per algorithm."""
+    return [
+        {
+            "algorithm": a,
+            "evaluations": budget,
+            "line": "walking",
+            "per_seed": " ".join(map(str, v)),
+        }
+        for a, v in counts.items()
+    ]
+
+
+def test_ranked_by_median_walking_sets_with_the_separated_pairs():
+    cfg = CompareConfig(algos=("random", "ga", "bo"), budget=100, seeds=4)
+    rows = _rows({"random": [0, 1, 0, 2], "ga": [3, 3, 4, 9], "bo": [10, 30, 20, 0]}, 100)
+    tests = [
+        {"line": "walking", "a": "bo", "b": "random", "p_holm": 0.01},
+        {"line": "walking", "a": "bo", "b": "ga", "p_holm": 0.2},
+        {"line": 0.07, "a": "ga", "b": "random", "p_holm": 0.001},  # another line: not counted
+    ]
+    extras = {"bo": [{"distinct_walking": d, "transfers": 1} for d in (5, 9, 7, 0)]}
+    board = leaderboard(rows, tests, extras, cfg)
+    assert [e["algorithm"] for e in board] == ["bo", "ga", "random"]
+    assert [e["rank"] for e in board] == [1, 2, 3]
+    assert board[0]["walking"]["median"] == 15.0 and board[0]["walking"]["q25"] == 7.5
+    assert board[0]["beats"] == ["random"] and board[1]["beats"] == []
+    assert board[0]["distinct_walking"]["median"] == 6.0 and board[1]["transfers"] is None
+    text = leaderboard_table(board, cfg).text()
+    assert "15.0 [7.5, 22.5]" in text and "random" in text.splitlines()[-2]
+
+
+def test_ties_on_the_median_go_to_the_higher_mean():
+    cfg = CompareConfig(algos=("random", "ga"), budget=10, seeds=3)
+    board = leaderboard(_rows({"random": [0, 1, 1], "ga": [0, 1, 5]}, 10), [], {}, cfg)
+    assert [e["algorithm"] for e in board] == ["ga", "random"]
+
+
+def test_show_prints_and_writes_the_leaderboard_of_a_small_comparison(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["compare", "--algos", "random,sobol", "--budget", "10", "--seeds", "2", *FAST]
+    assert main([*argv, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "leaderboard: walking sets in 10 evaluations" in printed
+    rows = list(csv.DictReader((out / "leaderboard.csv").open()))
+    assert [r["rank"] for r in rows] == ["1", "2"]
+    assert {r["algorithm"] for r in rows} == {"random", "sobol"}
