@@ -1,0 +1,221 @@
+"""`nevergrad:<Optimizer>`: Nevergrad's optimisers through Nevergrad's own ask/tell.
+
+`algorithm_class("TwoPointsDE")` is an `Algorithm` named `nevergrad:TwoPointsDE`, built on
+first use and cached; `OPTIMIZERS` lists the offered names and `REFUSED` the optimisers that are
+not offered, each with its reason.
+
+Each optimiser searches `ng.p.Array(shape=(d,), lower=0, upper=1)`, the unit cube, with the
+batch as its `num_workers`: one batch is `batch_size` candidates (default 50, the random
+baseline's batch) asked together, evaluated in one objective call and told together, so the
+optimiser plans for that many evaluations in flight (its population is at least the batch
+where it has one: DE, PSO, CMA). Nevergrad minimises; it is told `base.to_fitness(reward)`
+(float64). It is not told the run's budget (`budget=None`): an algorithm here does not know it,
+and the optimisers offered do not need it. The points asked are the candidates' values, clipped
+to the cube (a no-op but for a last-bit rounding of Nevergrad's bound transform).
+
+Everything else is Nevergrad's default. Nevergrad is imported lazily (`import_nevergrad`),
+so this module imports without it; building an optimiser without it raises
+`peers.MissingExtra` (a UsageError) with the install command.
+
+Determinism and resume. The parametrisation's random state is seeded once, from the init key
+(`seed_from_key`); every optimiser offered draws only from it (CMA's pycma through its
+`randn`), so the same seed asks the same points. Resume is replay, as for the Optuna peers:
+the loop re-runs the optimiser from the seed and tells it the recorded rewards, so it re-asks
+the recorded points bit for bit.
+
+State. The optimiser is a mutable Python object held in the state; `ask` and `tell` advance it
+in place, so a state is used once: asking or telling from a state that a later call has already
+moved past raises an error instead of silently diverging. The state is not a PyTree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib
+from typing import Any, ClassVar
+
+import jax
+import numpy as np
+
+from mjxcpg.algorithms.base import Algorithm, Options, check, seed_from_key, to_fitness
+from mjxcpg.algorithms.peers import MissingExtra
+from mjxcpg.errors import UsageError
+
+__all__ = [
+    "INSTALL",
+    "OPTIMIZERS",
+    "PREFIX",
+    "REFUSED",
+    "NevergradOptimizer",
+    "algorithm_class",
+    "import_nevergrad",
+]
+
+PREFIX = "nevergrad:"
+INSTALL = 'pip install -e ".[peers]"'  # the peers extra pins nevergrad 1.0.12
+OPTIMIZERS: tuple[str, ...] = ("CMA", "DE", "DiagonalCMA", "OnePlusOne", "PSO", "TwoPointsDE")
+
+REFUSED: dict[str, str] = {
+    "NGOpt": "with a batch of 50 on the 10-d cube NGOpt picks MetaModel, whose surrogate "
+    "search fails under numpy 2 (TypeError: only 0-dimensional arrays can be converted to "
+    "Python scalars, nevergrad/optimization/metamodel.py:177) and leaves a worker thread of "
+    "its Powell search waiting for ever; it also needs the run's budget, which an algorithm "
+    "here is not told. Offered instead: " + ", ".join(OPTIMIZERS),
+    "MetaModel": "its surrogate search fails under numpy 2 (as NGOpt's; see NGOpt). Offered "
+    "instead: " + ", ".join(OPTIMIZERS),
+}
+
+
+def import_nevergrad():
+    """Import Nevergrad: the one place this module does.
+
+    Looked up at call time, so replacing it (e.g. with pytest's monkeypatch) makes Nevergrad
+    look uninstalled.
+
+    Returns:
+        The `nevergrad` module.
+
+    Raises:
+        ImportError: Nevergrad is not installed.
+    """
+    return importlib.import_module("nevergrad")
+
+
+class _Optimizer:
+    """The mutable half of the state: the Nevergrad optimiser and its ask/tell call count."""
+
+    def __init__(self, optimizer):
+        self.optimizer = optimizer
+        self.calls = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class State:
+    """A Nevergrad optimiser's state: the optimiser (mutable) and the batch pending."""
+
+    handle: _Optimizer
+    pending: tuple  # the candidates of the last batch asked, not yet told
+    calls: int  # the handle's call count when this state was returned
+
+
+@dataclasses.dataclass(frozen=True)
+class NevergradOptions(Options):
+    """A Nevergrad optimiser's options: the batch, asked together (its `num_workers`)."""
+
+    batch_size: int = 50
+
+    def validate(self) -> None:
+        check("batch_size", self.batch_size, self.batch_size >= 1, "an int >= 1")
+
+
+class NevergradOptimizer(Algorithm):
+    """A Nevergrad optimiser on the unit cube, `batch_size` candidates per ask and tell.
+
+    Built by `algorithm_class`, one subclass per optimiser (`optimizer` names it in
+    Nevergrad's registry).
+    """
+
+    optimizer: ClassVar[str]
+    Options = NevergradOptions
+
+    def __init__(self, dim: int, **options: Any):
+        try:
+            self._ng = import_nevergrad()
+        except ImportError:
+            raise MissingExtra(f"{self.name} needs nevergrad (not installed): {INSTALL}") from None
+        super().__init__(dim, **options)
+
+    @property
+    def batch(self) -> int:
+        """Candidates per ask."""
+        return self.config.batch_size
+
+    def init(self, key: jax.Array) -> State:
+        ng = self._ng
+        space = ng.p.Array(shape=(self.dim,), lower=0.0, upper=1.0)
+        space.random_state = np.random.RandomState(seed_from_key(key))
+        optimizer = ng.optimizers.registry[self.optimizer](
+            parametrization=space, budget=None, num_workers=self.batch
+        )
+        return State(handle=_Optimizer(optimizer), pending=(), calls=0)
+
+    def _advance(self, state: State) -> _Optimizer:
+        """The optimiser, its call count advanced; a state already moved past raises."""
+        handle = state.handle
+        if state.calls != handle.calls:
+            raise RuntimeError(
+                f"{self.name}: this state was already used (the optimiser is updated in "
+                "place); re-run from init to ask again"
+            )
+        handle.calls += 1
+        return handle
+
+    @staticmethod
+    def _points(candidates: tuple) -> np.ndarray:
+        """The candidates' values as float64 points, clipped to the cube."""
+        return np.clip(np.array([c.value for c in candidates], dtype=np.float64), 0.0, 1.0)
+
+    def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
+        handle = self._advance(state)
+        candidates = tuple(handle.optimizer.ask() for _ in range(self.batch))
+        return self._points(candidates), State(handle, candidates, handle.calls)
+
+    def tell(self, key: jax.Array, state: State, U, reward) -> State:
+        reward = np.asarray(reward, dtype=np.float64)
+        candidates = state.pending
+        if len(reward) != len(candidates) or len(U) != len(candidates):
+            raise ValueError(
+                f"{self.name}: told {len(reward)} rewards for {len(U)} points; "
+                f"the batch asked holds {len(candidates)}"
+            )
+        if not np.all(np.isfinite(reward)):
+            raise ValueError(f"{self.name}: non-finite reward told (the loop sanitises them)")
+        if not np.array_equal(np.asarray(U, dtype=np.float64), self._points(candidates)):
+            raise ValueError(f"{self.name}: told points that are not the batch asked")
+        handle = self._advance(state)
+        with jax.enable_x64(True):  # the losses stay float64
+            loss = np.asarray(to_fitness(reward), dtype=np.float64)
+        for candidate, value in zip(candidates, loss, strict=True):
+            handle.optimizer.tell(candidate, float(value))
+        return State(handle, (), handle.calls)
+
+
+@functools.cache
+def _make_class(optimizer: str) -> type[NevergradOptimizer]:
+    """The optimiser's Algorithm subclass."""
+    return type(
+        f"Nevergrad_{optimizer}",
+        (NevergradOptimizer,),
+        {
+            "__doc__": f"Nevergrad's {optimizer} on the unit cube, one batch per ask and tell.",
+            "__module__": __name__,
+            "name": PREFIX + optimizer,
+            "optimizer": optimizer,
+        },
+    )
+
+
+def algorithm_class(name: str) -> type[Algorithm]:
+    """The `Algorithm` class `nevergrad:<name>` (built on first use, then cached).
+
+    Building the class needs no Nevergrad; building an instance does.
+
+    Args:
+        name: a Nevergrad optimiser's registry name (`TwoPointsDE`, `CMA`, ...), without the
+            `nevergrad:` prefix.
+
+    Returns:
+        A subclass of `NevergradOptimizer` named `nevergrad:<name>`.
+
+    Raises:
+        UsageError: an optimiser that is refused (the error gives the reason) or not offered
+            (the error lists the offered ones).
+    """
+    if name in REFUSED:
+        raise UsageError(f"{PREFIX}{name} is not offered: {REFUSED[name]}")
+    if name not in OPTIMIZERS:
+        raise UsageError(
+            f"unknown or not offered Nevergrad optimizer {name!r}; offered: {', '.join(OPTIMIZERS)}"
+        )
+    return _make_class(name)
