@@ -117,5 +117,5 @@ class Table:
         )
         out.append("</table>")
         if self.note:
-            out.append(f'<p class="note">{esc(self.note)}</p>')
+            out.append(f'<p class="table-note">{esc(self.note)}</p>')
         return "\n".join(out)
