@@ -56,8 +56,8 @@ FAMILIES = {
 }
 ENTRY_POINT_GROUP = "mjxcpg.algorithms"
 FORMS = (
-    "a built-in name, evosax:<Strategy>, nevergrad:<Optimizer>, a name registered in the "
-    f"entry-point group {ENTRY_POINT_GROUP!r}, or package.module:ClassName"
+    "evosax:<Strategy>, nevergrad:<Optimizer>, a name registered in the entry-point group "
+    f"{ENTRY_POINT_GROUP!r}, or package.module:ClassName"
 )
 
 
@@ -150,7 +150,7 @@ def resolve(name: str) -> type[Algorithm]:
     if sep:
         return _from_module(name)
     raise UsageError(
-        f"unknown algorithm {name!r}; built-in names: {', '.join(sorted(BUILTIN))}; or {FORMS}"
+        f"unknown algorithm {name!r}; valid names: {', '.join(sorted(BUILTIN))}; or {FORMS}"
     )
 
 
@@ -169,7 +169,7 @@ def check_name(name) -> str:
         return name
     if name not in entry_points():
         raise UsageError(
-            f"unknown algorithm {name!r}; built-in names: {', '.join(sorted(BUILTIN))}; or {FORMS}"
+            f"unknown algorithm {name!r}; valid names: {', '.join(sorted(BUILTIN))}; or {FORMS}"
         )
     return name
 

@@ -47,7 +47,14 @@ class Interrupting:
 def test_compare_writes_every_output(tmp_path, evaluator, capsys):
     out = tmp_path / "cmp"
     shown = run_compare(CompareConfig(**CFG), out, evaluator=evaluator, progress=False)
-    names = {"counts.csv", "extras.csv", "rank_tests.csv", "counts.png", "counts.svg"}
+    names = {
+        "counts.csv",
+        "extras.csv",
+        "leaderboard.csv",
+        "rank_tests.csv",
+        "counts.png",
+        "counts.svg",
+    }
     assert {p.name for p in shown.paths} == names
     for name in ("config.json", "timing.json", *names):
         assert (out / name).exists(), name
