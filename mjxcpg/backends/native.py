@@ -51,7 +51,14 @@ class NativeBackend(Backend):
         super().__init__(model, cfg, buckets, chunk, nthread)
         ctl = self.ctl
         half = np.asarray(ctl.sole_half)
-        self._fold = jax.jit(jax.vmap(lambda g, p, m, t: gait.fold(g, p, m, t, half)))
+        # the gait's fold, with the soles' contact sensors and each walk's weight where the
+        # model has the sensors
+        self.loads = ctl.sole_sensors is not None
+        self._fold = jax.jit(
+            jax.vmap(lambda g, p, m, t, s, w: gait.fold(g, p, m, t, half, s, w))
+            if self.loads
+            else jax.vmap(lambda g, p, m, t: gait.fold(g, p, m, t, half))
+        )
         stand = stand_mjdata(model)
         geoms = np.asarray(ctl.sole_geoms)
         self._corners0 = gait.sole_corners_from_pose(
@@ -89,10 +96,15 @@ class NativeBackend(Backend):
             else:
                 hip = np.zeros((b, 2), np.float32)
                 jax.block_until_ready(self._control(params, state, hip, 0))
-            g = gait.start(np.broadcast_to(self._corners0, (b, 2, 4, 3)).astype(np.float32))
+            corners = np.broadcast_to(self._corners0, (b, 2, 4, 3)).astype(np.float32)
+            g = gait.start(corners, np, self.loads)
             pos = np.zeros((b, GAIT_BLOCK, 2, 3), np.float32)
             mat = np.zeros((b, GAIT_BLOCK, 2, 9), np.float32)
-            jax.block_until_ready(self._fold(g, pos, mat, np.zeros((b, GAIT_BLOCK), bool)))
+            args = (g, pos, mat, np.zeros((b, GAIT_BLOCK), bool))
+            if self.loads:
+                slots = np.zeros((b, GAIT_BLOCK, *np.shape(self.ctl.sole_sensors)), np.float32)
+                args += (slots, np.zeros(b, np.float32))
+            jax.block_until_ready(self._fold(*args))
 
     @staticmethod
     def _padded(n: int) -> int:
@@ -172,7 +184,13 @@ class NativeBackend(Backend):
         else:
             xy0 = np.broadcast_to(self.xy0, (n, 2))
             corners0 = np.broadcast_to(self._corners0, (b, 2, 4, 3))
-        g = gait.start(np.asarray(corners0, np.float32))
+        g = gait.start(np.asarray(corners0, np.float32), np, self.loads)
+        fold = self._fold
+        if self.loads:  # each walk's own weight: perturbed masses count
+            mass = (fields or {}).get("body_mass", np.broadcast_to(m.body_mass, (n, m.nbody)))
+            w8 = (np.sum(mass, axis=1) * np.linalg.norm(m.opt.gravity)).astype(np.float32)
+            w8 = w8[pad]
+            fold = lambda g, *block: self._fold(g, *block, w8)  # noqa: E731
         w = _Walks(sim, n, self.n_sub)
         hip_adr = np.asarray(self.ctl.hip_pitch_qpos)
         # Physics per control step, not chunks of C rollouts (`mujoco.batch` rollout of open-loop
@@ -195,11 +213,11 @@ class NativeBackend(Backend):
                 target = np.asarray(target)  # one device-to-host copy per control step
             took = w.step(np.flatnonzero(w.alive), target)
             if soles.record(took):  # a block of samples is full: fold it into the gait
-                g = self._fold(g, *soles.block())
+                g = fold(g, *soles.block())
             if record is not None:
                 record.append((w.qpos.copy(), target[:n][:, self.ctl.cpg_act]))
         if soles.pending:
-            g = self._fold(g, *soles.block())
+            g = fold(g, *soles.block())
         g = jax.tree.map(lambda a: np.asarray(a)[:n], g)
         alive, diverged, steps = w.alive, w.diverged, w.steps
         if final is not None:  # the walks' last states (`walking_states`)
@@ -213,10 +231,20 @@ class _Soles:
     """The sole boxes' poses of the walks in a `mujoco.batch` call, kept a block of control steps
     at a time for `gait.fold` (one jitted call per block, not NumPy work every control step).
     The poses are the ones MuJoCo computed in each walk's last physics step: the fields are bound
-    before stepping, so `mujoco.batch` copies them out."""
+    before stepping, so `mujoco.batch` copies them out; so are the soles' contact sensors', where
+    the model has them (their slots come with each block)."""
 
     def __init__(self, sim, ctl, n: int, rows: int, block: int = GAIT_BLOCK):
         self.xpos, self.xmat = sim.bind("geom_xpos"), sim.bind("geom_xmat")
+        self.cols_sensor = None
+        if ctl.sole_sensors is not None:
+            self.sensordata = sim.bind("sensordata")
+            cols = np.asarray(ctl.sole_sensors).ravel()
+            # one slice where the sensors' columns are contiguous (as `load_model` adds them)
+            contiguous = np.array_equal(cols, np.arange(cols[0], cols[0] + len(cols)))
+            self.cols_sensor = slice(cols[0], cols[0] + len(cols)) if contiguous else cols
+            width = np.shape(ctl.sole_sensors)[1]
+            self.slots = np.zeros((rows, block, 2, width), np.float32)
         self.geoms = np.asarray(ctl.sole_geoms)
         self.half = np.asarray(ctl.sole_half, np.float64)
         self.n, self.t = n, 0
@@ -244,6 +272,8 @@ class _Soles:
         n, t = self.n, self.t
         self.pos[:n, t] = self.flat_pos[:, self.cols_pos].reshape(n, 2, 3)
         self.mat[:n, t] = self.flat_mat[:, self.cols_mat].reshape(n, 2, 9)
+        if self.cols_sensor is not None:
+            self.slots[:n, t] = self.sensordata[:, self.cols_sensor].reshape(n, 2, -1)
         self.took[took, t] = True
         self.t += 1
         return self.t == self.took.shape[1]
@@ -252,6 +282,8 @@ class _Soles:
         """The block's samples for `gait.fold` (the unused tail marked not taken); then empty."""
         self.took[:, self.t :] = False
         out = (self.pos.copy(), self.mat.copy(), self.took.copy())
+        if self.cols_sensor is not None:
+            out += (self.slots.copy(),)
         self.took[:] = False
         self.t = 0
         return out

@@ -96,6 +96,13 @@ def _print_walk(res: dict, as_json: bool) -> None:
         f"travel in the air L/R {g['air_travel'][0]:.0%}/{g['air_travel'][1]:.0%}, "
         f"walking {g['walking']}"
     )
+    if "stance_slide" in res:  # measured by load (gait.STANCE_LOAD of the weight)
+        print(
+            f"soles: stance slide L/R {res['stance_slide_l'] * 1e3:.1f}/"
+            f"{res['stance_slide_r'] * 1e3:.1f} mm, scuff L/R {res['scuff_l'] * 1e3:.1f}/"
+            f"{res['scuff_r'] * 1e3:.1f} mm, stance L/R {res['stance_time_l']:.2f}/"
+            f"{res['stance_time_r']:.2f} s, slip {res['slip'] * 1e3:.1f} mm"
+        )
 
 
 def _write_walk(args, ev, trace, space, view_seconds: float | None) -> None:

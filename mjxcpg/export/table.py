@@ -2,9 +2,10 @@
 
 One row per evaluation: algorithm, seed, index, batch, every searched parameter in physical
 units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged, the
-gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.walk.gait`) and the
-wall time of the batch it was walked in. A comparison gives the rows of every run in it,
-algorithm by algorithm, seed by seed.
+gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.walk.gait`,
+then what the soles carry: stance slide, scuff, stance time) and the wall time of the batch it
+was walked in. A comparison gives the rows of every run in it, algorithm by algorithm, seed by
+seed.
 
 The same command writes Optuna storage for optuna-dashboard when the file ends in .db, .sqlite
 or .log (`mjxcpg.export.optuna`); this module finds the runs and checks the file for both.

@@ -174,6 +174,15 @@ def is_sole_geom(name: str) -> bool:
 
 
 FLOOR_GEOM = "floor"
+
+# The contact sensors `robot.load_model` adds to every model it loads (the file stays as it is):
+# one per sole box against the floor, a slot per contact point (a box on a plane touches at its
+# 4 corners at most), each slot the contacts found, the contact force in the contact frame (its
+# first component the normal force) and the contact point in world coordinates.
+SOLE_CONTACT_SENSORS = ("l_sole_floor", "r_sole_floor")  # left, right
+SOLE_CONTACT_SLOTS = 4
+SOLE_CONTACT_DATA = "found force pos"  # mjtConDataField bits 0, 1, 4: 1 + 3 + 3 numbers a slot
+SOLE_CONTACT_SLOT_SIZE = 7
 STAND_KEYFRAME = "stand"
 TRACKING_CAMERA = "track"
 

@@ -1,8 +1,10 @@
 """The NAO model: loading it, and the indices the controller, reward and fall check read.
 
-`load_model` is the one place the MJCF is read. `RobotIndex` turns the names in `constants`
-into the integer addresses (qpos, actuator, site, body) used inside jitted code, resolved once
-per model so no string lookups happen in a hot path.
+`load_model` is the one place the MJCF is read; it adds the soles' contact sensors
+(`add_sole_sensors`) to the compiled model, leaving the file (and its SHA-256) as it is.
+`RobotIndex` turns the names in `constants` into the integer addresses (qpos, actuator, site,
+body) used inside jitted code, resolved once per model so no string lookups happen in a hot
+path.
 """
 
 from __future__ import annotations
@@ -27,8 +29,13 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     if not path.is_file():
         raise ModelError(f"NAO model file not found: {path}")
     try:
-        model = mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
     except Exception as err:  # mujoco raises ValueError with the parser's message
+        raise ModelError(f"could not load NAO model {path}: {err}") from err
+    try:
+        add_sole_sensors(spec)
+        model = spec.compile()
+    except Exception as err:  # a sole or floor geom missing, or the compiler refusing the file
         raise ModelError(f"could not load NAO model {path}: {err}") from err
     missing = [
         j for j in C.DRIVEN_JOINTS if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) < 0
@@ -41,6 +48,66 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, C.STAND_KEYFRAME) < 0:
         raise ModelError(f"{path} has no {C.STAND_KEYFRAME!r} keyframe for the walks to start from")
     return model
+
+
+# mjtConDataField bit of each word of a contact sensor's `data` attribute
+_CONDATA_BITS = {"found": 0, "force": 1, "torque": 2, "dist": 3, "pos": 4, "normal": 5}
+_REDUCE_MINDIST = 1  # mjtConReduce: slots ordered by penetration, the deepest first
+
+
+def add_sole_sensors(spec: mujoco.MjSpec) -> None:
+    """Add one contact sensor per sole box against the floor (constants.SOLE_CONTACT_SENSORS).
+
+    Each has constants.SOLE_CONTACT_SLOTS slots of (found, force (3, contact frame: normal
+    first), pos (3, world)); the first `found` slots hold the contacts, the deepest first
+    ("mindist": MJX orders the matched contacts only under a reduction). A spec that already
+    has them is left as it is.
+
+    Args:
+        spec: the model's spec, before compiling.
+
+    Raises:
+        ValueError: the spec has no sole geoms or no floor geom.
+    """
+    have = {s.name for s in spec.sensors}
+    geoms = {g.name for g in spec.geoms}
+    need = (C.LEFT_SOLE_GEOM, C.RIGHT_SOLE_GEOM, C.FLOOR_GEOM)
+    if missing := [g for g in need if g not in geoms]:
+        raise ValueError(f"the model has no geoms {missing} for the soles' contact sensors")
+    bits = sum(1 << _CONDATA_BITS[w] for w in C.SOLE_CONTACT_DATA.split())
+    for name, geom in zip(
+        C.SOLE_CONTACT_SENSORS, (C.LEFT_SOLE_GEOM, C.RIGHT_SOLE_GEOM), strict=True
+    ):
+        if name in have:
+            continue
+        spec.add_sensor(
+            name=name,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=geom,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname=C.FLOOR_GEOM,
+            intprm=[bits, _REDUCE_MINDIST, C.SOLE_CONTACT_SLOTS],
+        )
+
+
+def sole_sensor_adr(model: mujoco.MjModel) -> np.ndarray | None:
+    """sensordata addresses (2,) of the left and right sole contact sensors, or None when the
+    model lacks them (a model compiled without `load_model`)."""
+    adr = []
+    for name in C.SOLE_CONTACT_SENSORS:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if i < 0:
+            return None
+        if model.sensor_dim[i] != C.SOLE_CONTACT_SLOTS * C.SOLE_CONTACT_SLOT_SIZE:
+            raise ModelError(f"sensor {name} has {model.sensor_dim[i]} numbers, not the soles'")
+        adr.append(int(model.sensor_adr[i]))
+    return np.array(adr, np.int32)
+
+
+def weight(model: mujoco.MjModel) -> float:
+    """The robot's weight (N): the model's total mass times the magnitude of its gravity."""
+    return float(model.body_mass.sum() * np.linalg.norm(model.opt.gravity))
 
 
 def _actuator_of(model: mujoco.MjModel, joint: str) -> int:

@@ -84,6 +84,17 @@ def check_result(result: Mapping[str, Any], n: int) -> dict[str, np.ndarray]:
     return out
 
 
+def _as_recorded(fields: dict[str, np.ndarray], history: History) -> dict[str, np.ndarray]:
+    """A batch's fields as its run records them: a run begun by a version that measured fewer
+    fields (a resumed run) keeps its own, so its batches stay of one kind."""
+    if not history.batches:
+        return fields
+    recorded = set(history.batches[0].fields) - {"reward_told"}
+    if recorded < set(fields):
+        return {k: v for k, v in fields.items() if k in recorded}
+    return fields
+
+
 def _meta(algorithm: Algorithm, seed: int, budget: int, context) -> dict[str, Any]:
     """The run's meta.json: the algorithm, its options, seed, budget and the walk's context."""
     from mjxcpg.algorithms.registry import BUILTIN, provenance
@@ -258,7 +269,7 @@ def _loop(algorithm, objective, budget, seed, history, progress) -> History:
             t0 = time.perf_counter()
             result = objective(U)
             wall = time.perf_counter() - t0
-            fields = check_result(result, m)
+            fields = _as_recorded(check_result(result, m), history)
 
         told, bad = sanitise_rewards(fields["reward"])
         if not replay:

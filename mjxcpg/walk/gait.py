@@ -4,6 +4,14 @@ A reward of 0.1 can come from walking, or from sliding, shuffling or hopping for
 tells them apart from the trajectory: a foot is in the air when the lowest corner of its sole is
 more than `LIFT_HEIGHT` above the floor; a walk has several lifts of each foot, alternating, with
 both feet rarely airborne at once, and each foot moving forward mostly while lifted.
+
+`slip` is geometric: the path of a sole's lowest corner while it is within `LIFT_HEIGHT` of the
+floor, whether or not it carries weight. Where the model has the soles' contact sensors
+(`mjxcpg.model.robot.add_sole_sensors`), every walk also measures what the soles carry
+(`SoleLoad`): a sole is in stance while its floor contacts carry at least `STANCE_LOAD` of the
+robot's weight; its stance slide is the horizontal path of the material point under its centre
+of pressure, over consecutive samples with the sole in stance at both; its scuff, the path of its
+lowest corner over consecutive samples with the sole down at both and not in stance at the first.
 """
 
 from __future__ import annotations
@@ -25,9 +33,12 @@ MIN_LIFTS = 3  # lifts of each foot for a walk (a 6 s walk at ~1 Hz has about 5)
 MIN_ALTERNATION = 0.75  # L R L R …, allowing for an occasional missed or double step
 MAX_BOTH_AIR = 0.05  # fraction of the walk with both feet up: more is hopping
 MIN_AIR_TRAVEL = 0.5  # a walking foot moves forward mostly while lifted; a shuffling one slides
-# A loaded sole of a walking NAO stays put: the larger foot's slip path, per second walked (m/s).
+# A down sole of a walking NAO stays put: the larger foot's slip path, per second walked (m/s).
 # Chosen from measurement (the README, "What counts as walking").
 MAX_SLIP_RATE = 0.02
+# A sole is in stance while its floor contacts carry at least this share of the robot's weight
+# (the walked model's total mass times g). Not part of the walking definition (yet).
+STANCE_LOAD = 0.2
 
 
 def definition() -> dict:
@@ -61,12 +72,56 @@ class GaitAccum:
     run: Any  # (2,) int32: control steps the current air phase has lasted
     lifts: Any  # (2,) int32: air phases of at least MIN_LIFT_STEPS
     air_steps: Any  # (2,) int32: samples with the foot up
-    slip: Any  # (2,) m the loaded sole's lowest material point slid along the floor
+    # (2,) m the down sole's lowest material point slid along the floor: geometric, the sole
+    # within LIFT_HEIGHT of the floor at both samples, whatever it carries (see stance_slide)
+    slip: Any
     travel: Any  # (2,) m of |forward motion| of each sole
     air_travel: Any  # (2,) m of it made with the foot up (at either end of the sample step)
     both_air: Any  # int32: samples with both feet up
     last: Any  # int32: foot of the latest lift (-1: none yet)
     switches: Any  # int32: consecutive lifts made by alternate feet
+    # measured by load (`SoleLoad`); NaN where the walk had no sole contact sensors
+    stance: Any = None  # (2,) bool: each sole in stance at the previous sample
+    cop: Any = None  # (2, 3) the previous sample's centre of pressure in the sole's frame
+    cop_at: Any = None  # (2, 3) ... and in world
+    stance_slide: Any = None  # (2,) m the stance soles' material point under the CoP slid
+    scuff: Any = None  # (2,) m a light sole's lowest material point travelled while down
+    stance_steps: Any = None  # (2,) int32: samples with the sole in stance
+
+
+@struct.dataclass
+class SoleLoad:
+    """One sample of what the soles carry (or a batch: every field gains leading axes).
+
+    Args:
+        pos: (..., 2, 3) the sole boxes' origins in world (left, right).
+        rot: (..., 2, 3, 3) their orientations (box frame to world).
+        load: (..., 2) N, the normal force of each sole's floor contacts together.
+        cop: (..., 2, 3) each sole's centre of pressure in world: the contact points weighted
+            by their normal forces (the sole's origin where it carries nothing).
+        weight: (...,) N the robot's weight: stance is `load >= STANCE_LOAD * weight`.
+    """
+
+    pos: Any
+    rot: Any
+    load: Any
+    cop: Any
+    weight: Any
+
+
+def sole_load(pos, rot, slots, weight, xp=np) -> SoleLoad:
+    """What the soles carry, from their contact sensors' slots (..., 2, K * 7) of (found,
+    force (contact frame, normal first), pos (world)) (`model.robot.add_sole_sensors`), the
+    boxes' poses pos (..., 2, 3) and rot (..., 2, 3, 3), and the robot's weight (...,) N."""
+    slots = slots.reshape(slots.shape[:-1] + (-1, C.SOLE_CONTACT_SLOT_SIZE))  # (..., 2, K, 7)
+    k = xp.arange(slots.shape[-2])
+    valid = k < slots[..., :1, 0]  # the first `found` slots hold contacts
+    fn = xp.where(valid, slots[..., 1], 0.0)  # (..., 2, K)
+    load = fn.sum(axis=-1)
+    safe = xp.where(load > 0, load, 1.0)
+    cop = xp.einsum("...k,...kj->...j", fn, slots[..., 4:7]) / safe[..., None]
+    cop = xp.where((load > 0)[..., None], cop, pos)
+    return SoleLoad(pos=pos, rot=rot, load=load, cop=cop, weight=weight)
 
 
 def sole_corners_from_pose(xpos, xmat, half, xp=np):
@@ -81,11 +136,15 @@ def sole_corners_from_pose(xpos, xmat, half, xp=np):
 _CORNER_SIGNS = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)])
 
 
-def start(corners, xp=np) -> GaitAccum:
-    """Statistics of a walk that has not moved yet, its soles at `corners` (..., 2, 4, 3)."""
+def start(corners, xp=np, loads: bool = False) -> GaitAccum:
+    """Statistics of a walk that has not moved yet, its soles at `corners` (..., 2, 4, 3);
+    `loads`: its samples will carry `SoleLoad`s (else the load measures stay NaN). No sole is
+    in stance at the start: the first interval a stance slide can count is between the first
+    two samples after it."""
     lead = corners.shape[:-3]
     zi = lambda *s: xp.zeros(lead + s, xp.int32)  # noqa: E731
     zf = lambda *s: xp.zeros(lead + s, corners.dtype)  # noqa: E731
+    unset = zf(2) if loads else zf(2) + xp.nan
     return GaitAccum(
         corners=corners,
         air=corners[..., 2].min(axis=-1) > LIFT_HEIGHT,
@@ -98,6 +157,12 @@ def start(corners, xp=np) -> GaitAccum:
         both_air=zi(),
         last=zi() - 1,
         switches=zi(),
+        stance=zi(2) > 0,
+        cop=zf(2, 3),
+        cop_at=zf(2, 3),
+        stance_slide=unset,
+        scuff=unset + 0.0,
+        stance_steps=zi(2),
     )
 
 
@@ -106,8 +171,9 @@ def _take_corner(c, idx, xp):
     return xp.take_along_axis(c, idx[..., None, None], axis=-2)[..., 0, :]
 
 
-def update(g: GaitAccum, corners, xp=np) -> GaitAccum:
-    """Fold one sample of the soles' corners (..., 2, 4, 3) into the statistics."""
+def update(g: GaitAccum, corners, xp=np, load: SoleLoad | None = None) -> GaitAccum:
+    """Fold one sample of the soles' corners (..., 2, 4, 3), and of what they carry (`load`;
+    None: the load measures stay as they are), into the statistics."""
     air = corners[..., 2].min(axis=-1) > LIFT_HEIGHT  # (..., 2)
     down = ~air & ~g.air
     # the sole's lowest material point: rolling over a heel or toe edge moves the contact point,
@@ -123,6 +189,7 @@ def update(g: GaitAccum, corners, xp=np) -> GaitAccum:
     for k in (0, 1):  # the left foot first, as `analyse` orders lifts starting together
         switches = switches + (new[..., k] & (last >= 0) & (last != k)).astype(xp.int32)
         last = xp.where(new[..., k], k, last)
+    loaded = _loaded(g, load, down, slide, xp)
     return GaitAccum(
         corners=corners,
         air=air,
@@ -135,12 +202,45 @@ def update(g: GaitAccum, corners, xp=np) -> GaitAccum:
         both_air=g.both_air + (air[..., 0] & air[..., 1]).astype(xp.int32),
         last=last,
         switches=switches,
+        **loaded,
     )
 
 
+def _loaded(g: GaitAccum, load: SoleLoad | None, down, slide, xp) -> dict:
+    """The load measures after one more sample (`update`).
+
+    Stance slide: where a sole is in stance at two consecutive samples, the horizontal distance
+    the material point under its centre of pressure at the first has moved by the second.
+    Scuff: where a sole is down at both (lowest corner within LIFT_HEIGHT of the floor) and not
+    in stance at the first, the horizontal travel of its lowest material point (`slip`'s).
+    """
+    keep = ("stance", "cop", "cop_at", "stance_slide", "scuff", "stance_steps")
+    if load is None:
+        return {f: getattr(g, f) for f in keep}
+    stance = load.load >= STANCE_LOAD * load.weight[..., None]  # (..., 2)
+    # where the previous centre of pressure's material point is now
+    now = load.pos + xp.einsum("...ij,...j->...i", load.rot, g.cop)
+    moved = now - g.cop_at
+    dist = xp.sqrt(moved[..., 0] ** 2 + moved[..., 1] ** 2)
+    local = xp.einsum("...ji,...j->...i", load.rot, load.cop - load.pos)
+    return {
+        "stance": stance,
+        "cop": local,
+        "cop_at": load.cop,
+        "stance_slide": g.stance_slide + xp.where(g.stance & stance, dist, 0.0),
+        "scuff": g.scuff + xp.where(down & ~g.stance, slide, 0.0),
+        "stance_steps": g.stance_steps + stance.astype(xp.int32),
+    }
+
+
 # What each walk records of its gait (History fields, `table` columns, `evaluate --json` keys).
-# Per foot _l / _r: lifts, air time (s), slip path of the loaded sole (m), forward travel in the
+# Per foot _l / _r: lifts, air time (s), slip path of the down sole (m: geometric, the lowest
+# corner's path while within LIFT_HEIGHT of the floor, loaded or not), forward travel in the
 # air and in stance (m); both_air and alternation as in GaitStats; slip, the larger foot's.
+# Measured by load (`SoleLoad`, NaN without the soles' contact sensors): per foot, the stance
+# slide (m: the material point under the centre of pressure, while the sole carries at least
+# STANCE_LOAD of the weight), the scuff (m: a lighter sole's travel while down) and the stance
+# time (s); stance_slide and scuff, the larger foot's.
 GAIT_FIELDS = (
     "lifts_l",
     "lifts_r",
@@ -156,6 +256,14 @@ GAIT_FIELDS = (
     "alternation",
     "slip",
     "walking",
+    "stance_slide_l",
+    "stance_slide_r",
+    "stance_slide",
+    "scuff_l",
+    "scuff_r",
+    "scuff",
+    "stance_time_l",
+    "stance_time_r",
 )
 
 
@@ -196,6 +304,16 @@ def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
         "alternation": alternation,
         "slip": slip,
         "walking": walking,
+        "stance_slide_l": g.stance_slide[..., 0],
+        "stance_slide_r": g.stance_slide[..., 1],
+        "stance_slide": g.stance_slide.max(axis=-1),
+        "scuff_l": g.scuff[..., 0],
+        "scuff_r": g.scuff[..., 1],
+        "scuff": g.scuff.max(axis=-1),
+        "stance_time_l": xp.where(xp.isnan(g.stance_slide[..., 0]), xp.nan, 1.0)
+        * (g.stance_steps[..., 0] * dt),
+        "stance_time_r": xp.where(xp.isnan(g.stance_slide[..., 1]), xp.nan, 1.0)
+        * (g.stance_steps[..., 1] * dt),
     }
 
 
@@ -262,16 +380,21 @@ def analyse(model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01) -> GaitSt
     )
 
 
-def fold(g: GaitAccum, xpos, xmat, took, half) -> GaitAccum:
+def fold(g: GaitAccum, xpos, xmat, took, half, slots=None, weight=None) -> GaitAccum:
     """Fold a block of samples into walks' statistics, in JAX (jit it; vmap over walks outside):
     poses xpos (L, 2, 3) and xmat (L, 2, 9) of the soles, `took` (L,) whether the walk took that
-    control step (a sample of a step not taken leaves the statistics as they are)."""
+    control step (a sample of a step not taken leaves the statistics as they are); with the
+    soles' contact sensor slots (L, 2, K * 7) and the robot's weight (N, a scalar), the load
+    measures too (`sole_load`)."""
     import jax
     import jax.numpy as jnp
 
     def body(g, sample):
-        pos, mat, t = sample
-        new = update(g, sole_corners_from_pose(pos, mat, half, jnp), jnp)
+        pos, mat, t, sl = sample
+        load = None
+        if sl is not None:
+            load = sole_load(pos, mat.reshape(mat.shape[:-1] + (3, 3)), sl, weight, jnp)
+        new = update(g, sole_corners_from_pose(pos, mat, half, jnp), jnp, load)
         return jax.tree.map(lambda a, b: jnp.where(t, a, b), new, g), None
 
-    return jax.lax.scan(body, g, (xpos, xmat, took))[0]
+    return jax.lax.scan(body, g, (xpos, xmat, took, slots))[0]

@@ -29,7 +29,14 @@ from flax import struct
 from mujoco import mjx
 
 from mjxcpg.model import constants as C
-from mjxcpg.model.robot import RobotIndex, stand_ctrl, stand_mjdata, stand_qpos
+from mjxcpg.model.robot import (
+    RobotIndex,
+    sole_sensor_adr,
+    stand_ctrl,
+    stand_mjdata,
+    stand_qpos,
+    weight,
+)
 from mjxcpg.walk import cpg, gait, reward
 
 
@@ -89,12 +96,16 @@ class Controls:
     sole_sites: jax.Array  # (2,) site ids of the soles
     sole_geoms: jax.Array  # (2,) geom ids of the sole boxes (left, right): the gait's samples
     sole_half: jax.Array  # (2, 3) their half-sizes
+    # (2, K * 7) sensordata columns of the soles' contact sensors; None: the model has none
+    sole_sensors: jax.Array | None
+    weight: jax.Array  # N, the robot's weight (stance is a share of it: gait.STANCE_LOAD)
 
     @classmethod
     def build(cls, model: mujoco.MjModel) -> Controls:
         """Resolve the CPG's joints on this model."""
         idx = RobotIndex.build(model, cpg.CPG_JOINTS)
         jnt = model.actuator_trnid[idx.cpg_act, 0]
+        cols = sole_sensor_columns(model)
         return cls(
             stand_ctrl=jnp.asarray(stand_ctrl(model), jnp.float32),
             cpg_act=jnp.asarray(idx.cpg_act),
@@ -104,12 +115,33 @@ class Controls:
             sole_sites=jnp.asarray(idx.sole_sites),
             sole_geoms=jnp.asarray(sole_geoms(model)),
             sole_half=jnp.asarray(model.geom_size[sole_geoms(model)], jnp.float32),
+            sole_sensors=None if cols is None else jnp.asarray(cols),
+            weight=jnp.asarray(weight(model), jnp.float32),
         )
 
 
 def sole_geoms(model: mujoco.MjModel) -> np.ndarray:
     """Geom ids of the left and right sole boxes."""
     return np.array([model.geom(C.LEFT_SOLE_GEOM).id, model.geom(C.RIGHT_SOLE_GEOM).id], np.int32)
+
+
+def sole_sensor_columns(model: mujoco.MjModel) -> np.ndarray | None:
+    """sensordata columns (2, K * 7) of the left and right soles' contact sensors, or None
+    when the model has no such sensors (`model.robot.add_sole_sensors`)."""
+    adr = sole_sensor_adr(model)
+    if adr is None:
+        return None
+    return adr[:, None] + np.arange(C.SOLE_CONTACT_SLOTS * C.SOLE_CONTACT_SLOT_SIZE)
+
+
+def sole_load(data, ctl: Controls, xp=jnp) -> gait.SoleLoad | None:
+    """What the soles carry in `data` (MJX or host arrays; None without the sensors)."""
+    if ctl.sole_sensors is None:
+        return None
+    xpos = data.geom_xpos[..., ctl.sole_geoms, :]
+    rot = data.geom_xmat[..., ctl.sole_geoms, :, :]
+    slots = data.sensordata[..., ctl.sole_sensors]
+    return gait.sole_load(xpos, rot, slots, ctl.weight, xp)
 
 
 def sole_corners(data, ctl: Controls, xp=jnp):
@@ -187,6 +219,14 @@ class WalkResult:
     alternation: jax.Array
     slip: jax.Array
     walking: jax.Array
+    stance_slide_l: jax.Array
+    stance_slide_r: jax.Array
+    stance_slide: jax.Array
+    scuff_l: jax.Array
+    scuff_r: jax.Array
+    scuff: jax.Array
+    stance_time_l: jax.Array
+    stance_time_r: jax.Array
 
     def as_dict(self) -> dict:
         """Fields by name (the search loop records every one)."""
@@ -249,7 +289,7 @@ def init(data0: mjx.Data, cfg: WalkConfig, ctl: Controls) -> WalkState:
         steps=jnp.zeros((), jnp.int32),
         alive=jnp.ones((), bool),
         diverged=jnp.zeros((), bool),
-        gait=gait.start(sole_corners(data0, ctl), jnp),
+        gait=gait.start(sole_corners(data0, ctl), jnp, ctl.sole_sensors is not None),
     )
 
 
@@ -288,7 +328,7 @@ def advance(
     # re-steps the same state each time, so it cannot drift or blow up.
     old = state.data
     # the gait's sample: the soles' pose of the last substep's kinematics (gait.py)
-    g = gait.update(state.gait, sole_corners(data, ctl), jnp)
+    g = gait.update(state.gait, sole_corners(data, ctl), jnp, sole_load(data, ctl))
     data = data.replace(**{f: keep(getattr(data, f), getattr(old, f)) for f in _STATE_FIELDS})
     return WalkState(
         data=data,

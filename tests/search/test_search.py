@@ -311,3 +311,20 @@ def test_a_finished_run_resumes_without_a_walk_and_still_checks_its_settings(tmp
     assert h.n == 60 and calls == []
     with pytest.raises(ResumeMismatch, match="seed"):
         run_search(make("random", 10, batch_size=20), counting, 60, 1, tmp_path, resume=True)
+
+
+def test_a_run_begun_with_fewer_fields_resumes_with_its_own(tmp_path):
+    """A run recorded before the walk measured more (the soles' load, say) resumes: its new
+    batches keep the fields its first batches have, so the run stays of one kind."""
+
+    def older(U):
+        return {k: v for k, v in walker(U).items() if k != "dy"}
+
+    run_search(make("random", D, batch_size=10), older, 20, seed=0, out_dir=tmp_path)
+    resumed = run_search(
+        make("random", D, batch_size=10), walker, 40, seed=0, out_dir=tmp_path, resume=True
+    )
+    assert resumed.n == 40 and "dy" not in History.load(tmp_path).field_names
+    assert {frozenset(b.fields) for b in History.load(tmp_path).batches} == {
+        frozenset(resumed.batches[0].fields)
+    }

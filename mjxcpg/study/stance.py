@@ -1,0 +1,221 @@
+"""The stance slide and scuff of a walk, measured apart from the walks' own code path.
+
+The walks measure what the soles carry from contact sensors folded inside the batched or jitted
+walk (`mjxcpg.walk.gait`, `SoleLoad`). This module recomputes the same definition from MuJoCo
+C's own contact solution, `mj_contactForce` on each sole-floor contact at every control step,
+with its own loops in float64, so the in-walk figures are held against the physics rather than
+against themselves:
+
+- `replay`: a native walk replayed from its recorded CPG targets (`Evaluator.trace`), sampled
+  where the native backend samples (after each control step's last physics step, the contact
+  solution of that step's forward pass).
+- `from_states`: any walk's physics states after each control step (MJX's own states), each set
+  and forward-computed (`mj_forward`): the contact solution of the state after the step.
+
+The definition (`mjxcpg.walk.gait`): a sole is in stance while its floor contacts' normal forces
+sum to at least `gait.STANCE_LOAD` of the robot's weight; its centre of pressure is their
+force-weighted contact point. Over consecutive samples t, t + 1 with the sole in stance at both,
+the stance slide adds how far horizontally the material point under the centre of pressure at t
+moved by t + 1; the scuff adds, over samples with the sole's lowest corner within
+`gait.LIFT_HEIGHT` of the floor at both and the sole not in stance at t, the horizontal travel of
+its lowest material corner at t. No sole is in stance before the first sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mjxcpg.model import constants as C
+from mjxcpg.model.robot import actuator_ids, stand_mjdata, weight
+from mjxcpg.walk import cpg, gait, rollout
+
+__all__ = ["StanceStats", "agrees", "from_states", "mjx_walk", "replay"]
+
+
+@dataclass(frozen=True)
+class StanceStats:
+    """A walk's soles measured by load (left, right).
+
+    Args:
+        stance_slide: m each stance sole's centre-of-pressure material point slid.
+        scuff: m each light, down sole's lowest corner travelled.
+        stance_time: s each sole was in stance.
+    """
+
+    stance_slide: tuple[float, float]
+    scuff: tuple[float, float]
+    stance_time: tuple[float, float]
+
+    @property
+    def larger(self) -> float:
+        """The larger foot's stance slide (m): the walks' `stance_slide`."""
+        return max(self.stance_slide)
+
+
+def agrees(in_walk: float, reference: float, abs_tol: float = 0.005, rel: float = 0.25) -> bool:
+    """Whether an in-walk figure is within max(abs_tol, rel * reference) of the reference.
+
+    Args:
+        in_walk: the walk's own figure.
+        reference: this module's.
+        abs_tol: m, the absolute tolerance.
+        rel: the relative tolerance.
+
+    Returns:
+        True when they agree.
+    """
+    return abs(in_walk - reference) <= max(abs_tol, rel * abs(reference))
+
+
+class _Meter:
+    """The definition's running sums over samples of one walk (float64, one sample at a time)."""
+
+    def __init__(self, m: mujoco.MjModel, dt: float, robot_weight: float):
+        """Nothing sampled yet; `dt` the control period, stance from `robot_weight` (N)."""
+        self.m, self.dt = m, dt
+        self.limit = gait.STANCE_LOAD * robot_weight
+        self.floor = m.geom(C.FLOOR_GEOM).id
+        self.geoms = [m.geom(C.LEFT_SOLE_GEOM).id, m.geom(C.RIGHT_SOLE_GEOM).id]
+        self.bodies = [int(m.geom_bodyid[g]) for g in self.geoms]
+        self.half = m.geom_size[self.geoms]
+        self.prev = None  # per foot: (in stance, CoP in the sole's frame, CoP in world)
+        self.low = None  # per foot: (lowest corner in the box's frame and world, down)
+        self.slide, self.scuff, self.steps = np.zeros(2), np.zeros(2), np.zeros(2)
+
+    def _loads(self, d: mujoco.MjData):
+        """Normal force and centre of pressure (world) of each foot's floor contacts."""
+        f6 = np.zeros(6)
+        fz, moment = np.zeros(2), np.zeros((2, 3))
+        for i in range(d.ncon):
+            c = d.contact[i]
+            pair = (int(c.geom[0]), int(c.geom[1]))
+            if self.floor not in pair or c.efc_address < 0:
+                continue
+            other = pair[1] if pair[0] == self.floor else pair[0]
+            if not C.is_sole_geom(self.m.geom(other).name):
+                continue
+            foot = self.bodies.index(int(self.m.geom_bodyid[other]))
+            mujoco.mj_contactForce(self.m, d, i, f6)
+            fz[foot] += f6[0]
+            moment[foot] += f6[0] * c.pos
+        return fz, moment
+
+    def sample(self, d: mujoco.MjData) -> None:
+        """Fold the contacts and sole poses now in `d` into the sums."""
+        fz, moment = self._loads(d)
+        now, low = [], []
+        for k, g in enumerate(self.geoms):
+            pos, rot = d.geom_xpos[g].copy(), d.geom_xmat[g].reshape(3, 3).copy()
+            cop = moment[k] / fz[k] if fz[k] > 0 else pos
+            stance = bool(fz[k] >= self.limit)
+            if stance:
+                self.steps[k] += 1
+            corners = [np.array([sx, sy, -1.0]) * self.half[k] for sx in (-1, 1) for sy in (-1, 1)]
+            world = [pos + rot @ c for c in corners]
+            j = int(np.argmin([w[2] for w in world]))
+            down = world[j][2] <= gait.LIFT_HEIGHT
+            if self.prev is not None:
+                was, local, at = self.prev[k]
+                if was and stance:
+                    self.slide[k] += float(np.hypot(*(pos + rot @ local - at)[:2]))
+                lc, lw, was_down = self.low[k]
+                if was_down and down and not was:
+                    self.scuff[k] += float(np.hypot(*(pos + rot @ lc - lw)[:2]))
+            now.append((stance, rot.T @ (cop - pos), cop))
+            low.append((corners[j], world[j], down))
+        self.prev, self.low = now, low
+
+    def stats(self) -> StanceStats:
+        """The sums as they stand."""
+        return StanceStats(
+            stance_slide=(float(self.slide[0]), float(self.slide[1])),
+            scuff=(float(self.scuff[0]), float(self.scuff[1])),
+            stance_time=(float(self.steps[0] * self.dt), float(self.steps[1] * self.dt)),
+        )
+
+
+def replay(m: mujoco.MjModel, targets: np.ndarray, cfg: rollout.WalkConfig | None = None):
+    """A native walk's stance measures, replayed from its CPG targets on MuJoCo C.
+
+    Args:
+        m: the walked model.
+        targets: (T, 12) the CPG targets the walk sent (`Evaluator.trace(x).targets`).
+        cfg: the walk's settings (default: the default walk), for its control period.
+
+    Returns:
+        StanceStats, sampled after each control step's last physics step.
+    """
+    cfg = cfg or rollout.WalkConfig()
+    act = actuator_ids(m, cpg.CPG_JOINTS)
+    n_sub = rollout.substeps(m, cfg)
+    d = stand_mjdata(m)
+    meter = _Meter(m, cfg.control_dt, weight(m))
+    for target in targets:
+        d.ctrl[act] = target
+        for _ in range(n_sub):
+            mujoco.mj_step(m, d)
+        meter.sample(d)  # the last step's contact solution and poses, as the walk samples
+    return meter.stats()
+
+
+def from_states(m: mujoco.MjModel, states: dict, dt: float = 0.01) -> StanceStats:
+    """A walk's stance measures from its physics states after each control step.
+
+    Args:
+        m: the walked model.
+        states: "qpos" (T, nq), "qvel" (T, nv) and "ctrl" (T, nu) after each control step
+            (e.g. an MJX walk's own states).
+        dt: seconds per control step.
+
+    Returns:
+        StanceStats, each state set and forward-computed (`mj_forward`).
+    """
+    d = mujoco.MjData(m)
+    meter = _Meter(m, dt, weight(m))
+    for t in range(len(states["qpos"])):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = states["qpos"][t], states["qvel"][t], states["ctrl"][t]
+        mujoco.mj_forward(m, d)
+        meter.sample(d)
+    return meter.stats()
+
+
+_MJX_WALKS: dict = {}
+
+
+def mjx_walk(backend, params) -> tuple[dict, dict]:
+    """One MJX walk with its own physics states after each control step.
+
+    Args:
+        backend: an `mjxcpg.backends.mjx.MJXBackend` (`Evaluator(backend="mjx").impl`).
+        params: one walk's CPG parameters (unbatched leaves, `Evaluator.cpg_params(x)` row).
+
+    Returns:
+        (the walk's result fields, {"qpos", "qvel", "ctrl"}: (steps, ...) the states of the
+        control steps it took), for `from_states`.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    mx, ctl, cfg, n_sub = backend.mjx_model, backend.ctl, backend.cfg, backend.n_sub
+    xy0 = jnp.asarray(backend.xy0)
+
+    def walk(p):
+        """The whole walk in one scan, keeping each control step's state."""
+
+        def body(s, _):
+            """One control step."""
+            s = rollout.advance(mx, p, s, ctl, cfg, n_sub)
+            return s, (s.data.qpos, s.data.qvel, s.data.ctrl)
+
+        s, (q, v, u) = jax.lax.scan(body, backend.start_state, None, length=cfg.horizon)
+        return rollout.score(mx, s, xy0, ctl, cfg.control_dt), q, v, u
+
+    if id(backend) not in _MJX_WALKS:  # one compile per backend
+        _MJX_WALKS[id(backend)] = jax.jit(walk)
+    res, q, v, u = _MJX_WALKS[id(backend)](params)
+    n = int(res.steps)
+    fields = {f: np.asarray(getattr(res, f)).item() for f in rollout.FIELDS}
+    return fields, {"qpos": np.asarray(q)[:n], "qvel": np.asarray(v)[:n], "ctrl": np.asarray(u)[:n]}

@@ -1,0 +1,59 @@
+"""The in-walk stance measures against MuJoCo C's contact forces (`mjxcpg.study.stance`)."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjxcpg.evaluator import Evaluator
+from mjxcpg.study import stance
+
+WALKERS = np.array(
+    [
+        w["params"]
+        for w in json.loads(
+            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
+        )["walkers"]
+    ]
+)
+
+
+@pytest.fixture(scope="module")
+def native():
+    return Evaluator(backend="native", cfg=replace(Evaluator(backend="native").cfg, horizon=200))
+
+
+def test_native_walks_agree_with_mj_contact_force(native):
+    """Replayed from their targets, `mj_contactForce` at every control step gives the walks'
+    own stance slide, scuff and stance time (float32 folding: within 0.2 mm and one step)."""
+    for x in WALKERS:
+        tr = native.trace(x)
+        ref = stance.replay(native.model, tr.targets, native.cfg)
+        r = tr.result
+        assert stance.agrees(r["stance_slide"], ref.larger)
+        np.testing.assert_allclose(
+            [r["stance_slide_l"], r["stance_slide_r"], r["scuff_l"], r["scuff_r"]],
+            [*ref.stance_slide, *ref.scuff],
+            atol=2e-4,
+        )
+        np.testing.assert_allclose([r["stance_time_l"], r["stance_time_r"]], ref.stance_time)
+
+
+def test_an_mjx_walk_agrees_with_its_own_states_forward_computed():
+    """MJX's states after each control step, set in MuJoCo C and forward-computed: the same
+    stance slide as MJX's own sensors within max(5 mm, 25 %) (the samples 2 ms apart)."""
+    ev = Evaluator(backend="mjx", cfg=replace(Evaluator(backend="mjx").cfg, horizon=150))
+    p = ev.cpg_params(WALKERS[3:4])
+    import jax
+
+    res, states = stance.mjx_walk(ev.impl, jax.tree.map(lambda a: a[0], p))
+    ref = stance.from_states(ev.model, states, ev.cfg.control_dt)
+    assert stance.agrees(res["stance_slide"], ref.larger)
+    assert abs(res["stance_time_l"] - ref.stance_time[0]) <= 0.05
+
+
+def test_agreement_is_the_larger_of_5_mm_and_25_percent():
+    assert stance.agrees(0.004, 0.0) and not stance.agrees(0.006, 0.0)
+    assert stance.agrees(0.124, 0.1) and not stance.agrees(0.126, 0.1)

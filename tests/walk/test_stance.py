@@ -1,0 +1,105 @@
+"""What the soles carry, measured inside every walk: stance slide, scuff and stance time."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjxcpg.evaluator import Evaluator
+from mjxcpg.model.robot import load_model
+from mjxcpg.walk import gait
+
+WALKERS = np.array(
+    [
+        w["params"]
+        for w in json.loads(
+            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
+        )["walkers"]
+    ]
+)
+# Reward about 0.2 on the first model, its feet on the floor nearly all the time: on this model
+# its left foot lifts once in 3 s and is dragged along the floor.
+DRAGGER = [0.479, 0.238, 0.114, 0.3, 0.273, 0.422, -0.104, 0.369, -0.163, 0.945]
+HORIZON = 300  # 3 s
+
+
+def _rate(r, field, i=0):
+    """A result field per second walked."""
+    return float(getattr(r, field)[i]) / (int(r.steps[i]) * 0.01)
+
+
+@pytest.fixture(scope="module")
+def short():
+    return Evaluator(
+        backend="native", cfg=replace(Evaluator(backend="native").cfg, horizon=HORIZON)
+    )
+
+
+def test_on_a_slippery_floor_the_stance_soles_slide(short):
+    """Friction 0.15 instead of 1.0: the README walker's loaded soles slide over the slip limit's
+    rate in stance; on the real floor the same set's stance soles hold (under a tenth of it)."""
+    m = load_model()
+    m.geom_friction[:, 0] = 0.15
+    slippery = Evaluator(backend="native", cfg=short.cfg, model=m)(WALKERS[2:3])
+    firm = short(WALKERS[2:3])
+    assert not slippery.fell[0] and not firm.fell[0]
+    assert _rate(slippery, "stance_slide") > gait.MAX_SLIP_RATE
+    assert _rate(firm, "stance_slide") < 0.1 * gait.MAX_SLIP_RATE
+    assert slippery.stance_time_l[0] > 1.0 and slippery.stance_time_r[0] > 1.0
+
+
+def test_a_dragged_foot_scuffs_without_sliding_in_stance(short):
+    """The dragger's left foot travels along the floor carrying less than a fifth of the weight:
+    its scuff is over 5 times its stance slide, and its stance soles hold."""
+    r = short(np.array([DRAGGER]))
+    assert not r.fell[0] and r.lifts_l[0] <= 1
+    assert r.scuff[0] == r.scuff_l[0] and _rate(r, "scuff") > 1.5 * gait.MAX_SLIP_RATE
+    assert r.scuff_l[0] > 5 * r.stance_slide_l[0]
+    assert _rate(r, "stance_slide") < gait.MAX_SLIP_RATE
+
+
+def test_the_least_sliding_readme_walker_holds_its_soles():
+    """Walker 3 of tests/data/walkers.json slides 2.55 mm in stance over its 6 s (its larger
+    foot, native backend; held to 0.5 mm): under a tenth of its `slip` (59 mm), most of which
+    its soles make carrying less than a fifth of the weight (scuff)."""
+    r = Evaluator(backend="native")(WALKERS)
+    i = int(np.argmin(r.stance_slide))
+    assert i == 2
+    assert abs(r.stance_slide[i] - 0.00255) < 0.0005
+    assert r.stance_slide[i] == max(r.stance_slide_l[i], r.stance_slide_r[i])
+    assert r.stance_slide[i] < 0.1 * r.slip[i] and r.scuff[i] > 0.5 * r.slip[i]
+    assert 3.0 < r.stance_time_l[i] < 4.0 and 3.0 < r.stance_time_r[i] < 4.0
+
+
+def test_old_gait_fields_do_not_depend_on_the_load_measures(short):
+    """A model compiled without the soles' sensors walks the same; its load measures are NaN."""
+    import mujoco
+
+    from mjxcpg.model import constants as C
+
+    bare = mujoco.MjModel.from_xml_path(str(C.MODEL_XML))
+    a = Evaluator(backend="native", cfg=short.cfg, model=bare)(WALKERS[1:2])
+    b = short(WALKERS[1:2])
+    for f in ("reward", "slip", "lifts_l", "air_dx_r", "walking"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    assert np.isnan(a.stance_slide[0]) and np.isnan(a.stance_time_l[0])
+
+
+def test_mjx_and_native_measure_the_same_stance():
+    """Over the first 1.5 s of two walkers (before float32 and float64 part ways), MJX and
+    MuJoCo C agree on stance slide within 3 mm, stance time within 0.08 s and scuff within
+    max(5 mm, 35 %): their `slip` differs by up to 5 mm here, and where a sole carries close to
+    a fifth of the weight the two engines' contact forces put a step on either side of it."""
+    cfg = replace(Evaluator(backend="native").cfg, horizon=150)
+    a = Evaluator(backend="mjx", cfg=cfg)(WALKERS[2:4])
+    b = Evaluator(backend="native", cfg=cfg)(WALKERS[2:4])
+    np.testing.assert_array_equal(a.steps, b.steps)
+    for f in ("stance_slide_l", "stance_slide_r"):
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), atol=3e-3, err_msg=f)
+    for f in ("scuff_l", "scuff_r"):
+        ref = getattr(b, f)
+        assert (np.abs(getattr(a, f) - ref) <= np.maximum(0.005, 0.35 * ref)).all(), f
+    for f in ("stance_time_l", "stance_time_r"):
+        np.testing.assert_allclose(getattr(a, f), getattr(b, f), atol=0.08, err_msg=f)
