@@ -197,7 +197,19 @@ def make(name: str, dim: int, **options: Any) -> Algorithm:
 
 
 def build(name: str, dim: int, options: dict) -> Algorithm:
-    """`make`, with every bad option turned into one UsageError naming the algorithm."""
+    """`make`, with every bad option turned into one UsageError naming the algorithm.
+
+    Args:
+        name: any name `resolve` takes.
+        dim: the cube's dimension.
+        options: the algorithm's options.
+
+    Returns:
+        The algorithm.
+
+    Raises:
+        UsageError: a bad name (see `resolve`), an unknown option or a bad value.
+    """
     try:
         return make(name, dim, **options)
     except TypeError as err:  # an unknown keyword: name the algorithm and what it was given
@@ -209,7 +221,15 @@ def build(name: str, dim: int, options: dict) -> Algorithm:
 
 
 def budget_fits(alg: Algorithm, budget: int) -> None:
-    """Refuse a budget smaller than the first batch the algorithm needs (UsageError)."""
+    """Refuse a budget smaller than the first batch the algorithm needs.
+
+    Args:
+        alg: the algorithm (its `min_budget`).
+        budget: the run's budget.
+
+    Raises:
+        UsageError: naming the budget and the minimum.
+    """
     if budget < alg.min_budget:
         raise UsageError(
             f"budget {budget} is smaller than the first batch {alg.name!r} needs: "
@@ -220,7 +240,11 @@ def budget_fits(alg: Algorithm, budget: int) -> None:
 def dir_name(name: str) -> str:
     """The file-system-safe form of an algorithm name, for its run directories.
 
-    Built-in names are unchanged; `evosax:SNES` -> `evosax-SNES`, `my.mod:Opt` -> `my.mod-Opt`.
+    Args:
+        name: the algorithm's name as given.
+
+    Returns:
+        Built-in names unchanged; `evosax:SNES` -> `evosax-SNES`, `my.mod:Opt` -> `my.mod-Opt`.
     """
     return re.sub(r"[^A-Za-z0-9._-]", "-", name)
 

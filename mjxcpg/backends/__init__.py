@@ -17,7 +17,17 @@ REGISTRY: dict[str, type[Backend]] = {"mjx": MJXBackend, "native": NativeBackend
 
 
 def get(name: str) -> type[Backend]:
-    """The backend class registered under `name`; ValueError naming the choices otherwise."""
+    """The backend class registered under `name`.
+
+    Args:
+        name: "mjx" or "native".
+
+    Returns:
+        The `Backend` subclass.
+
+    Raises:
+        UsageError: (a ValueError) any other name, naming the choices.
+    """
     from mjxcpg.validate import backend
 
     return REGISTRY[backend(name, auto=False)]

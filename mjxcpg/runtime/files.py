@@ -25,7 +25,14 @@ __all__ = ["atomic_write", "fsync_dir", "json_scalar", "plain", "replaced", "wri
 
 
 def fsync_dir(path: str | os.PathLike) -> None:
-    """Make a rename in directory `path` durable (its entry, not only the file's bytes)."""
+    """Make a rename in directory `path` durable (its entry, not only the file's bytes).
+
+    Args:
+        path: the directory.
+
+    Raises:
+        OSError: it cannot be opened.
+    """
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -67,25 +74,60 @@ def replaced(path: str | os.PathLike, suffix: str = "") -> Iterator[Path]:
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> None:
-    """Write `path` through `write(fileobj)` (a binary file) so it appears whole or not at all."""
+    """Write `path` through `write(fileobj)` so it appears whole or not at all.
+
+    Args:
+        path: the file; its directory must exist.
+        write: called once with the temporary file, opened for binary writing.
+
+    Raises:
+        OSError: the directory cannot be written (`path` is then left as it was).
+    """
     with replaced(path) as tmp, open(tmp, "wb") as f:
         write(f)
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write `text` (UTF-8) to `path` atomically; returns the path."""
+    """Write `text` (UTF-8) to `path` atomically.
+
+    Args:
+        path: the file; its directory must exist.
+        text: the content.
+
+    Returns:
+        `path`, as a Path.
+
+    Raises:
+        OSError: the directory cannot be written.
+    """
     atomic_write(path, lambda f: f.write(text.encode()))
     return Path(path)
 
 
 def plain(obj: Any) -> Any:
-    """`obj` as plain JSON types: a JSON round trip (tuples become lists, keys strings), so a
-    value compares equal to what a saved file reads back."""
+    """`obj` as plain JSON types, so a value compares equal to what a saved file reads back.
+
+    Args:
+        obj: JSON-serialisable data; NumPy scalars are converted (`json_scalar`).
+
+    Returns:
+        A JSON round trip of it: tuples become lists, keys strings.
+
+    Raises:
+        TypeError: something JSON cannot hold.
+    """
     return json.loads(json.dumps(obj, default=json_scalar))
 
 
 def json_scalar(x: Any) -> Any:
-    """A NumPy or Python scalar as a JSON value: bool, int or float, a non-finite float None."""
+    """A NumPy or Python scalar as a JSON value.
+
+    Args:
+        x: a scalar (or a one-element array).
+
+    Returns:
+        bool, int or float; a non-finite float becomes None.
+    """
     x = np.asarray(x).item()
     if isinstance(x, float) and not math.isfinite(x):
         return None

@@ -56,7 +56,14 @@ LINE_LABELS = {
 
 
 def short_label(line) -> str:
-    """A progress line's name for a count: "<-0.1" for falls, ">=0.07" for a line reached."""
+    """A progress line's name for a count: "<-0.1" for falls, ">=0.07" for a line reached.
+
+    Args:
+        line: a reward line (float) or `WALKING`.
+
+    Returns:
+        The short label.
+    """
     if line == WALKING:
         return WALKING
     line = float(line)
@@ -64,7 +71,14 @@ def short_label(line) -> str:
 
 
 def line_label(line) -> str:
-    """The label of a line: the standard one, or what the count means for any other."""
+    """The label tables give a line: the standard one, or what the count means for any other.
+
+    Args:
+        line: a reward line (float) or `WALKING`.
+
+    Returns:
+        The label, e.g. "fell (reward < -0.1)".
+    """
     if line == WALKING:
         return LINE_LABELS[WALKING]
     line = float(line)
@@ -75,8 +89,16 @@ OUTCOME = np.dtype([("reward", np.float64), ("walking", bool)])
 
 
 def outcomes(reward, walking=None) -> np.ndarray:
-    """Outcome records (N,) of rewards and walking verdicts (None: a run recorded before the
-    gait was measured in the walk; nothing of it counts as walking)."""
+    """Outcome records of rewards and walking verdicts, what the walking line counts.
+
+    Args:
+        reward: rewards, any shape (flattened).
+        walking: the walking verdicts, the same size; None for a run recorded before the gait
+            was measured in the walk (nothing of it counts as walking).
+
+    Returns:
+        A structured array (N,) of `OUTCOME` (fields "reward", "walking").
+    """
     r = np.asarray(reward, np.float64).reshape(-1)
     out = np.zeros(len(r), OUTCOME)
     out["reward"] = r
@@ -97,6 +119,16 @@ def counts_at_lines(rewards, lines=STANDARD_LINES) -> dict:
     and for `WALKING` the walking sets >= 0.07 (rewards must then be `outcomes` records).
 
     Non-finite rewards (failed rollouts) never reach a positive line and count as falls.
+
+    Args:
+        rewards: rewards in evaluation order, or `outcomes` records.
+        lines: the lines to count at.
+
+    Returns:
+        {line: cumulative count (N,)}.
+
+    Raises:
+        ValueError: `WALKING` asked of bare rewards.
     """
     r, walking = _split(rewards)
     out = {}

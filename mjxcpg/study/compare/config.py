@@ -311,7 +311,14 @@ class Shard:
 
 
 def all_runs(cfg: CompareConfig) -> list[tuple[str, int]]:
-    """Every (algorithm, seed) run of the comparison, seed by seed, in the order they are run."""
+    """Every (algorithm, seed) run of the comparison, seed by seed, in the order they are run.
+
+    Args:
+        cfg: the comparison's settings.
+
+    Returns:
+        [(algorithm, seed), ...].
+    """
     return [(algo, seed) for seed in range(cfg.seeds) for algo in cfg.algos]
 
 
@@ -337,5 +344,12 @@ def shard_runs(cfg: CompareConfig, shard: Shard) -> list[tuple[str, int]]:
 
 
 def all_lines(cfg: CompareConfig) -> tuple:
-    """The lines every count table, test and figure shows: the configured ones and walking."""
+    """The lines every count table, test and figure shows.
+
+    Args:
+        cfg: the comparison's settings.
+
+    Returns:
+        The configured lines, then `WALKING`.
+    """
     return (*cfg.lines, WALKING)

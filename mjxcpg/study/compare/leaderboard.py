@@ -87,7 +87,15 @@ def _cell(s: dict | None, seeds: int) -> str:
 
 
 def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
-    """The leaderboard as a `Table` (text for `show`, HTML for the report, Markdown for docs)."""
+    """The leaderboard as a `Table` (text for `show`, HTML for the report, Markdown for docs).
+
+    Args:
+        board: `leaderboard`'s entries, best first.
+        cfg: the comparison's settings (its budget names the table).
+
+    Returns:
+        The table.
+    """
     body = [
         [
             str(e["rank"]),
@@ -113,7 +121,15 @@ def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
 
 
 def leaderboard_rows(board: list[dict]) -> list[dict]:
-    """The leaderboard flattened for leaderboard.csv."""
+    """The leaderboard flattened for leaderboard.csv.
+
+    Args:
+        board: `leaderboard`'s entries.
+
+    Returns:
+        One row per algorithm: rank, algorithm, seeds, median/q25/q75 of walking sets,
+        distinct walking gaits and transfers, and beats (space-separated).
+    """
     out = []
     for e in board:
         row = {"rank": e["rank"], "algorithm": e["algorithm"], "seeds": e["seeds"]}

@@ -79,7 +79,14 @@ def check(cfg: CompareConfig, out: Path, resume: bool = False, shard: Shard | No
 
 
 def timing_file(shard: Shard) -> str:
-    """The name of the file a run of `shard` records its wall time in."""
+    """The file a run of `shard` records its wall time in.
+
+    Args:
+        shard: the shard (the whole comparison by default).
+
+    Returns:
+        "timing.json", or "timing_shard_K_of_N.json" for a shard.
+    """
     return "timing.json" if shard.whole else f"timing_shard_{shard.k}_of_{shard.n}.json"
 
 
