@@ -32,6 +32,9 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as err:  # mujoco raises ValueError with the parser's message
         raise ModelError(f"could not load NAO model {path}: {err}") from err
+    joints = {j.name for j in spec.joints}
+    if missing := [j for j in C.DRIVEN_JOINTS if j not in joints]:  # before the soles' sensors
+        raise ModelError(f"{path} is not the NAO model: joints {missing} are missing")
     try:
         add_sole_sensors(spec)
         model = spec.compile()
