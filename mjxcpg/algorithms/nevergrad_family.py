@@ -13,7 +13,7 @@ where it has one: DE, PSO, CMA). Nevergrad minimises; it is told `base.to_fitnes
 and the optimisers offered do not need it. The points asked are the candidates' values, clipped
 to the cube (a no-op but for a last-bit rounding of Nevergrad's bound transform).
 
-Everything else is Nevergrad's default. Nevergrad is imported lazily (`import_nevergrad`),
+Everything else is Nevergrad's default. Nevergrad is imported lazily (`peers.import_extra`),
 so this module imports without it; building an optimiser without it raises
 `peers.MissingExtra` (a UsageError) with the install command.
 
@@ -30,16 +30,21 @@ moved past raises an error instead of silently diverging. The state is not a PyT
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-import importlib
 from typing import Any, ClassVar
 
 import jax
 import numpy as np
 
-from mjxcpg.algorithms.base import Algorithm, Options, check, seed_from_key, to_fitness
-from mjxcpg.algorithms.peers import MissingExtra
+from mjxcpg.algorithms import peers
+from mjxcpg.algorithms.base import Algorithm, seed_from_key, to_fitness
+from mjxcpg.algorithms.peers import (
+    BatchedPeer,
+    BatchOptions,
+    Handle,
+    MissingExtra,
+    State,
+)
 from mjxcpg.errors import UsageError
 
 __all__ = [
@@ -49,7 +54,6 @@ __all__ = [
     "REFUSED",
     "NevergradOptimizer",
     "algorithm_class",
-    "import_nevergrad",
 ]
 
 PREFIX = "nevergrad:"
@@ -67,49 +71,7 @@ REFUSED: dict[str, str] = {
 }
 
 
-def import_nevergrad():
-    """Import Nevergrad: the one place this module does.
-
-    Looked up at call time, so replacing it (e.g. with pytest's monkeypatch) makes Nevergrad
-    look uninstalled.
-
-    Returns:
-        The `nevergrad` module.
-
-    Raises:
-        ImportError: Nevergrad is not installed.
-    """
-    return importlib.import_module("nevergrad")
-
-
-class _Optimizer:
-    """The mutable half of the state: the Nevergrad optimiser and its ask/tell call count."""
-
-    def __init__(self, optimizer):
-        self.optimizer = optimizer
-        self.calls = 0
-
-
-@dataclasses.dataclass(frozen=True)
-class State:
-    """A Nevergrad optimiser's state: the optimiser (mutable) and the batch pending."""
-
-    handle: _Optimizer
-    pending: tuple  # the candidates of the last batch asked, not yet told
-    calls: int  # the handle's call count when this state was returned
-
-
-@dataclasses.dataclass(frozen=True)
-class NevergradOptions(Options):
-    """A Nevergrad optimiser's options: the batch, asked together (its `num_workers`)."""
-
-    batch_size: int = 50
-
-    def validate(self) -> None:
-        check("batch_size", self.batch_size, self.batch_size >= 1, "an int >= 1")
-
-
-class NevergradOptimizer(Algorithm):
+class NevergradOptimizer(BatchedPeer):
     """A Nevergrad optimiser on the unit cube, `batch_size` candidates per ask and tell.
 
     Built by `algorithm_class`, one subclass per optimiser (`optimizer` names it in
@@ -117,19 +79,14 @@ class NevergradOptimizer(Algorithm):
     """
 
     optimizer: ClassVar[str]
-    Options = NevergradOptions
+    Options = BatchOptions
 
     def __init__(self, dim: int, **options: Any):
         try:
-            self._ng = import_nevergrad()
+            self._ng = peers.import_extra("nevergrad")  # looked up at call time: a test seam
         except ImportError:
             raise MissingExtra(f"{self.name} needs nevergrad (not installed): {INSTALL}") from None
         super().__init__(dim, **options)
-
-    @property
-    def batch(self) -> int:
-        """Candidates per ask."""
-        return self.config.batch_size
 
     def init(self, key: jax.Array) -> State:
         ng = self._ng
@@ -138,18 +95,7 @@ class NevergradOptimizer(Algorithm):
         optimizer = ng.optimizers.registry[self.optimizer](
             parametrization=space, budget=None, num_workers=self.batch
         )
-        return State(handle=_Optimizer(optimizer), pending=(), calls=0)
-
-    def _advance(self, state: State) -> _Optimizer:
-        """The optimiser, its call count advanced; a state already moved past raises."""
-        handle = state.handle
-        if state.calls != handle.calls:
-            raise RuntimeError(
-                f"{self.name}: this state was already used (the optimiser is updated in "
-                "place); re-run from init to ask again"
-            )
-        handle.calls += 1
-        return handle
+        return State(handle=Handle(optimizer), pending=(), calls=0)
 
     @staticmethod
     def _points(candidates: tuple) -> np.ndarray:
@@ -157,23 +103,14 @@ class NevergradOptimizer(Algorithm):
         return np.clip(np.array([c.value for c in candidates], dtype=np.float64), 0.0, 1.0)
 
     def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
-        handle = self._advance(state)
+        handle = self.advance(state)
         candidates = tuple(handle.optimizer.ask() for _ in range(self.batch))
         return self._points(candidates), State(handle, candidates, handle.calls)
 
     def tell(self, key: jax.Array, state: State, U, reward) -> State:
-        reward = np.asarray(reward, dtype=np.float64)
         candidates = state.pending
-        if len(reward) != len(candidates) or len(U) != len(candidates):
-            raise ValueError(
-                f"{self.name}: told {len(reward)} rewards for {len(U)} points; "
-                f"the batch asked holds {len(candidates)}"
-            )
-        if not np.all(np.isfinite(reward)):
-            raise ValueError(f"{self.name}: non-finite reward told (the loop sanitises them)")
-        if not np.array_equal(np.asarray(U, dtype=np.float64), self._points(candidates)):
-            raise ValueError(f"{self.name}: told points that are not the batch asked")
-        handle = self._advance(state)
+        reward = self.told_rewards(state, U, reward, self._points(candidates))
+        handle = self.advance(state)
         with jax.enable_x64(True):  # the losses stay float64
             loss = np.asarray(to_fitness(reward), dtype=np.float64)
         for candidate, value in zip(candidates, loss, strict=True):

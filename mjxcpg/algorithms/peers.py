@@ -115,18 +115,22 @@ def _quiet(optuna):
         optuna.logging.set_verbosity(old)
 
 
-class _Study:
-    """The mutable half of a peer's state: the study and how many ask/tell calls it has seen."""
+class Handle:
+    """The mutable half of a peer's state: its Python optimiser (an Optuna study, a Nevergrad
+    optimiser), updated in place, and how many ask/tell calls it has seen."""
 
-    def __init__(self, study):
-        self.study = study
+    def __init__(self, optimizer):
+        self.optimizer = optimizer
         self.calls = 0
 
 
 @dataclasses.dataclass(frozen=True)
 class State:
-    handle: _Study
-    pending: tuple  # the trials of the last batch asked, not yet told
+    """A peer's state: the handle (mutable), the batch asked and not yet told, and the handle's
+    call count when this state was returned (a state moved past cannot be asked again)."""
+
+    handle: Handle
+    pending: tuple  # the trials or candidates of the last batch asked, not yet told
     calls: int  # the handle's call count when this state was returned
 
 
@@ -169,7 +173,62 @@ def default_population(dim: int) -> int:
     return 4 + math.floor(3 * math.log(dim))
 
 
-class OptunaPeer(Algorithm):
+class BatchedPeer(Algorithm):
+    """A stateful Python optimiser behind ask/tell, asked `batch` points at a time.
+
+    What every such peer shares: the optimiser lives in a `Handle` updated in place, so a state
+    already moved past is refused (`advance`), and a tell must give the batch asked, with a
+    finite reward per point (`told_rewards`).
+    """
+
+    @property
+    def batch(self) -> int:
+        """Points per ask."""
+        return self.config.batch_size
+
+    def advance(self, state: State) -> Handle:
+        """The handle, its call count advanced.
+
+        Raises:
+            RuntimeError: the state was already used (re-run from `init` to ask again).
+        """
+        handle = state.handle
+        if state.calls != handle.calls:
+            raise RuntimeError(
+                f"{self.name}: this state was already used (the optimiser is updated in place); "
+                "re-run from init to ask again"
+            )
+        handle.calls += 1
+        return handle
+
+    def told_rewards(self, state: State, U, reward, asked: np.ndarray) -> np.ndarray:
+        """The rewards of a tell as float64, checked against the batch asked.
+
+        Args:
+            state: the state the batch was asked with.
+            U: the points told.
+            reward: their rewards.
+            asked: the points of `state.pending`, as asked.
+
+        Raises:
+            ValueError: a count that is not the batch's, a non-finite reward, or points that
+                are not the batch asked.
+        """
+        reward = np.asarray(reward, dtype=np.float64)
+        n = len(state.pending)
+        if len(reward) != n or len(U) != n:
+            raise ValueError(
+                f"{self.name}: told {len(reward)} rewards for {len(U)} points; "
+                f"the batch asked holds {n}"
+            )
+        if not np.all(np.isfinite(reward)):
+            raise ValueError(f"{self.name}: non-finite reward told (the loop sanitises them)")
+        if not np.array_equal(np.asarray(U, dtype=np.float64), asked):
+            raise ValueError(f"{self.name}: told points that are not the batch asked")
+        return reward
+
+
+class OptunaPeer(BatchedPeer):
     """An Optuna sampler on the unit cube, asked `batch` trials at a time."""
 
     requires: ClassVar[tuple[str, ...]] = ("optuna",)
@@ -187,11 +246,6 @@ class OptunaPeer(Algorithm):
             f"u{j}": self._optuna.distributions.FloatDistribution(0.0, 1.0) for j in range(self.dim)
         }
 
-    @property
-    def batch(self) -> int:
-        """Trials per ask."""
-        return self.config.batch_size
-
     def sampler(self, seed: int):
         """The Optuna sampler, seeded."""
         raise NotImplementedError
@@ -204,42 +258,25 @@ class OptunaPeer(Algorithm):
                 direction="maximize",
                 study_name=self.name,
             )
-        return State(handle=_Study(study), pending=(), calls=0)
+        return State(handle=Handle(study), pending=(), calls=0)
 
-    def _advance(self, state: State) -> _Study:
-        handle = state.handle
-        if state.calls != handle.calls:
-            raise RuntimeError(
-                f"{self.name}: this state was already used (the study is updated in place); "
-                "re-run from init to ask again"
-            )
-        handle.calls += 1
-        return handle
+    def _points(self, trials: tuple) -> np.ndarray:
+        """The trials' points in the cube, float64."""
+        return np.array([[t.params[name] for name in self._space] for t in trials], np.float64)
 
     def ask(self, key: jax.Array, state: State) -> tuple[np.ndarray, State]:
-        handle = self._advance(state)
+        handle = self.advance(state)
         with _quiet(self._optuna):
-            trials = tuple(handle.study.ask(self._space) for _ in range(self.batch))
-        U = np.array([[t.params[name] for name in self._space] for t in trials], dtype=np.float64)
-        return U, State(handle=handle, pending=trials, calls=handle.calls)
+            trials = tuple(handle.optimizer.ask(self._space) for _ in range(self.batch))
+        return self._points(trials), State(handle=handle, pending=trials, calls=handle.calls)
 
     def tell(self, key: jax.Array, state: State, U, reward) -> State:
-        reward = np.asarray(reward, dtype=np.float64)
         trials = state.pending
-        if len(reward) != len(trials) or len(U) != len(trials):
-            raise ValueError(
-                f"{self.name}: told {len(reward)} rewards for {len(U)} points; "
-                f"the batch asked holds {len(trials)}"
-            )
-        if not np.all(np.isfinite(reward)):
-            raise ValueError(f"{self.name}: non-finite reward told (the loop sanitises them)")
-        asked = np.array([[t.params[name] for name in self._space] for t in trials])
-        if not np.array_equal(np.asarray(U, dtype=np.float64), asked):
-            raise ValueError(f"{self.name}: told points that are not the batch asked")
-        handle = self._advance(state)
+        reward = self.told_rewards(state, U, reward, self._points(trials))
+        handle = self.advance(state)
         with _quiet(self._optuna):
             for trial, r in zip(trials, reward, strict=True):
-                handle.study.tell(trial, float(r))
+                handle.optimizer.tell(trial, float(r))
         return State(handle=handle, pending=(), calls=handle.calls)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from mjxcpg.algorithms import nevergrad_family as family
+from mjxcpg.algorithms import peers
 from mjxcpg.algorithms.base import OptionError
 from mjxcpg.algorithms.peers import MissingExtra
 from mjxcpg.errors import UsageError
@@ -148,10 +149,14 @@ def test_an_unknown_optimizer_is_named_with_the_offered_ones():
 
 
 def test_without_nevergrad_building_one_names_the_install_command(monkeypatch):
-    def missing():
-        raise ImportError("No module named 'nevergrad'")
+    real = peers.import_extra
 
-    monkeypatch.setattr(family, "import_nevergrad", missing)
+    def missing(module):
+        if module == "nevergrad":
+            raise ImportError("No module named 'nevergrad'")
+        return real(module)
+
+    monkeypatch.setattr(peers, "import_extra", missing)
     cls = family.algorithm_class("PSO")  # the class needs no nevergrad
     with pytest.raises(MissingExtra, match="nevergrad") as err:
         cls(D)

@@ -81,7 +81,7 @@ def test_a_peer_spends_the_budget_exactly_and_asks_what_optuna_suggested(name, w
         U, state = algo.ask(key_ask, state)
         np.testing.assert_array_equal(U, batch.U)
         state = algo.tell(key_tell, state, U, batch.fields["reward_told"])
-    trials = state.handle.study.trials
+    trials = state.handle.optimizer.trials
     params = np.array([[t.params[f"u{j}"] for j in range(D)] for t in trials])
     np.testing.assert_array_equal(params, history.U[: len(trials)])
     np.testing.assert_array_equal([t.value for t in trials], history.reward[: len(trials)])
