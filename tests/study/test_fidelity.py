@@ -8,13 +8,13 @@ walkers (tests/data/walkers.json, written by experiments/fidelity.py) the soles 
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mjxcpg.model import constants as C
 from mjxcpg.study import fidelity
+from tests.data import WALKERS_FILE
 
 # One joint of every motor and reduction, and every other CPG joint (left side; right mirrors).
 SERVO_JOINTS = (
@@ -32,7 +32,7 @@ SERVO_JOINTS = (
     "LElbowRoll",  # arm173
     "LWristYaw",  # wrist
 )
-WALKERS = Path(__file__).resolve().parents[1] / "data" / "walkers.json"
+WALKERS = WALKERS_FILE
 
 
 def _model_with(joint: str):

@@ -1,23 +1,15 @@
 """The in-walk stance measures against MuJoCo C's contact forces (`mjxcpg.study.stance`)."""
 
-import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.study import stance
+from tests.data import readme_walkers
 
-WALKERS = np.array(
-    [
-        w["params"]
-        for w in json.loads(
-            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
-        )["walkers"]
-    ]
-)
+WALKERS = readme_walkers()
 
 
 @pytest.fixture(scope="module")

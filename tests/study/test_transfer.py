@@ -4,7 +4,6 @@ is walked once and read back after."""
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -14,15 +13,9 @@ from mjxcpg.evaluator import Evaluator
 from mjxcpg.model.robot import load_model
 from mjxcpg.study import compare, transfer
 from mjxcpg.study.compare import CompareConfig
+from tests.data import readme_walkers
 
-WALKERS = np.array(
-    [
-        w["params"]
-        for w in json.loads(
-            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
-        )["walkers"]
-    ]
-)
+WALKERS = readme_walkers()
 NAMES = [v.name for v in transfer.PANEL]
 
 

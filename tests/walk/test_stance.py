@@ -1,8 +1,6 @@
 """What the soles carry, measured inside every walk: stance slide, scuff and stance time."""
 
-import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,15 +8,9 @@ import pytest
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.model.robot import load_model
 from mjxcpg.walk import gait
+from tests.data import readme_walkers
 
-WALKERS = np.array(
-    [
-        w["params"]
-        for w in json.loads(
-            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
-        )["walkers"]
-    ]
-)
+WALKERS = readme_walkers()
 # Reward about 0.2 on the first model, its feet on the floor nearly all the time: on this model
 # its left foot lifts once in 3 s and is dragged along the floor.
 DRAGGER = [0.479, 0.238, 0.114, 0.3, 0.273, 0.422, -0.104, 0.369, -0.163, 0.945]

@@ -1,8 +1,5 @@
 """The gait measured inside every walk, the walking definition, and the walking line."""
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -11,15 +8,9 @@ from mjxcpg.model import constants as C
 from mjxcpg.model.robot import load_model
 from mjxcpg.search import counts as metrics
 from mjxcpg.walk import gait
+from tests.data import readme_walkers
 
-WALKERS = np.array(
-    [
-        w["params"]
-        for w in json.loads(
-            (Path(__file__).resolve().parents[1] / "data" / "walkers.json").read_text()
-        )["walkers"]
-    ]
-)
+WALKERS = readme_walkers()
 
 
 @pytest.fixture(scope="module")
