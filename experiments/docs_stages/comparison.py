@@ -54,6 +54,7 @@ def run_comparison(name: str, config: str, fresh: bool) -> tuple[Path, list[floa
         # N shard processes into one directory, side by side: how an array job fills it
         exe = Path(sys.executable).parent / "mjxcpg"
         procs = []
+        RUNS.mkdir(parents=True, exist_ok=True)
         for k in range(1, COMPARE_SHARDS + 1):
             args = ["compare", "--config", config, "--out", str(out)]
             args += ["--shard", f"{k}/{COMPARE_SHARDS}"]

@@ -103,6 +103,11 @@ def _print_walk(res: dict, as_json: bool) -> None:
             f"{res['scuff_r'] * 1e3:.1f} mm, stance L/R {res['stance_time_l']:.2f}/"
             f"{res['stance_time_r']:.2f} s, slip {res['slip'] * 1e3:.1f} mm"
         )
+        print(
+            f"        stance slide rate {res['stance_slide_rate'] * 1e3:.2f} mm/s (limit "
+            f"{gait.MAX_STANCE_SLIDE_RATE * 1e3:.2f}), scuff share {res['scuff_share']:.0%} "
+            f"of the swing (limit {gait.MAX_SCUFF_SHARE:.0%}); the larger foot's"
+        )
 
 
 def _write_walk(args, ev, trace, space, view_seconds: float | None) -> None:
@@ -152,7 +157,7 @@ def cmd_evaluate(args) -> int:
     ev = evaluator(args, space)
     trace = ev.trace(x)
     res = dict(trace.result)
-    res["gait"] = gait.analyse(ev.model, trace.qpos).as_dict()
+    res["gait"] = gait.analyse(ev.model, trace.qpos, loads=trace.result).as_dict()
     res["params"] = dict(zip(space.names, map(float, x), strict=True))
     _print_walk(res, args.json)
     _write_walk(args, ev, trace, space, view_seconds)

@@ -33,12 +33,18 @@ MIN_LIFTS = 3  # lifts of each foot for a walk (a 6 s walk at ~1 Hz has about 5)
 MIN_ALTERNATION = 0.75  # L R L R …, allowing for an occasional missed or double step
 MAX_BOTH_AIR = 0.05  # fraction of the walk with both feet up: more is hopping
 MIN_AIR_TRAVEL = 0.5  # a walking foot moves forward mostly while lifted; a shuffling one slides
-# A down sole of a walking NAO stays put: the larger foot's slip path, per second walked (m/s).
-# Chosen from measurement (the README, "What counts as walking").
-MAX_SLIP_RATE = 0.02
 # A sole is in stance while its floor contacts carry at least this share of the robot's weight
-# (the walked model's total mass times g). Not part of the walking definition (yet).
+# (the walked model's total mass times g).
 STANCE_LOAD = 0.2
+# A planted sole does not slide. What this model's soft contact lets a loaded sole creep while its
+# friction holds (inside the cone) is its creep bound, 0.77 mm/s (docs/walking.md, "Contacts"): a
+# stance sole whose material point under the centre of pressure moves faster than that, per second
+# in stance, slides. The limit is that bound: each foot's stance slide per second of stance (m/s).
+MAX_STANCE_SLIDE_RATE = 0.00077
+# Of each foot's swing (its sole's travel while out of stance), the share made dragging along the
+# floor (scuff: within LIFT_HEIGHT of it, light) may be at most this: the swing is mostly in the
+# air, the standard MIN_AIR_TRAVEL sets for forward travel (docs/walking.md, "The scuff limit").
+MAX_SCUFF_SHARE = 0.5
 
 
 def definition() -> dict:
@@ -50,7 +56,9 @@ def definition() -> dict:
         "min_alternation": MIN_ALTERNATION,
         "max_both_air": MAX_BOTH_AIR,
         "min_air_travel": MIN_AIR_TRAVEL,
-        "max_slip_rate": MAX_SLIP_RATE,
+        "stance_load": STANCE_LOAD,
+        "max_stance_slide_rate": MAX_STANCE_SLIDE_RATE,
+        "max_scuff_share": MAX_SCUFF_SHARE,
     }
 
 
@@ -86,6 +94,7 @@ class GaitAccum:
     cop_at: Any = None  # (2, 3) ... and in world
     stance_slide: Any = None  # (2,) m the stance soles' material point under the CoP slid
     scuff: Any = None  # (2,) m a light sole's lowest material point travelled while down
+    swing: Any = None  # (2,) m ... travelled out of stance, up or down (scuff's denominator)
     stance_steps: Any = None  # (2,) int32: samples with the sole in stance
 
 
@@ -162,6 +171,7 @@ def start(corners, xp=np, loads: bool = False) -> GaitAccum:
         cop_at=zf(2, 3),
         stance_slide=unset,
         scuff=unset + 0.0,
+        swing=unset + 0.0,
         stance_steps=zi(2),
     )
 
@@ -213,8 +223,9 @@ def _loaded(g: GaitAccum, load: SoleLoad | None, down, slide, xp) -> dict:
     the material point under its centre of pressure at the first has moved by the second.
     Scuff: where a sole is down at both (lowest corner within LIFT_HEIGHT of the floor) and not
     in stance at the first, the horizontal travel of its lowest material point (`slip`'s).
+    Swing: that travel wherever the sole is not in stance at the first, up or down.
     """
-    keep = ("stance", "cop", "cop_at", "stance_slide", "scuff", "stance_steps")
+    keep = ("stance", "cop", "cop_at", "stance_slide", "scuff", "swing", "stance_steps")
     if load is None:
         return {f: getattr(g, f) for f in keep}
     stance = load.load >= STANCE_LOAD * load.weight[..., None]  # (..., 2)
@@ -229,6 +240,7 @@ def _loaded(g: GaitAccum, load: SoleLoad | None, down, slide, xp) -> dict:
         "cop_at": load.cop,
         "stance_slide": g.stance_slide + xp.where(g.stance & stance, dist, 0.0),
         "scuff": g.scuff + xp.where(down & ~g.stance, slide, 0.0),
+        "swing": g.swing + xp.where(~g.stance, slide, 0.0),
         "stance_steps": g.stance_steps + stance.astype(xp.int32),
     }
 
@@ -264,19 +276,32 @@ GAIT_FIELDS = (
     "scuff",
     "stance_time_l",
     "stance_time_r",
+    "swing_l",
+    "swing_r",
+    "stance_slide_rate",
+    "scuff_share",
 )
 
 
-def is_walking(lifts, alternation, both_air, air_share, slip_rate, xp=np):
-    """The walking definition (module docstring): lifts (..., 2), air_share (..., 2), the rest
-    (...,); slip_rate, the larger foot's slip per second walked (m/s)."""
+def is_walking(lifts, alternation, both_air, air_share, stance_rate, scuff_share, xp=np):
+    """The walking definition (module docstring): lifts, air_share, stance_rate (each foot's
+    stance slide per second in stance, m/s) and scuff_share (each foot's scuff over its swing)
+    (..., 2); alternation and both_air (...,). NaN (no sole sensors, a foot never in stance or
+    never swinging) does not walk."""
     return (
         (lifts.min(axis=-1) >= MIN_LIFTS)
         & (alternation >= MIN_ALTERNATION)
         & (both_air <= MAX_BOTH_AIR)
         & (air_share.min(axis=-1) >= MIN_AIR_TRAVEL)
-        & (slip_rate <= MAX_SLIP_RATE)
+        & xp.all(stance_rate <= MAX_STANCE_SLIDE_RATE, axis=-1)
+        & xp.all(scuff_share <= MAX_SCUFF_SHARE, axis=-1)
     )
+
+
+def _ratio(num, den, xp):
+    """num / den, NaN where den is not positive (or NaN)."""
+    ok = den > 0
+    return xp.where(ok, num / xp.where(ok, den, 1.0), xp.nan)
 
 
 def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
@@ -287,7 +312,10 @@ def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
     both = g.both_air / n
     share = xp.where(g.travel > 0, g.air_travel / xp.where(g.travel > 0, g.travel, 1.0), 0.0)
     slip = g.slip.max(axis=-1)
-    walking = is_walking(g.lifts, alternation, both, share, slip / (n * dt), xp)
+    stance_time = g.stance_steps * dt + xp.where(xp.isnan(g.stance_slide), xp.nan, 0.0)
+    stance_rate = _ratio(g.stance_slide, stance_time, xp)  # (..., 2) m/s
+    scuff_share = _ratio(g.scuff, g.swing, xp)  # (..., 2)
+    walking = is_walking(g.lifts, alternation, both, share, stance_rate, scuff_share, xp)
     stance = g.travel - g.air_travel
     return {
         "lifts_l": g.lifts[..., 0],
@@ -310,11 +338,19 @@ def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
         "scuff_l": g.scuff[..., 0],
         "scuff_r": g.scuff[..., 1],
         "scuff": g.scuff.max(axis=-1),
-        "stance_time_l": xp.where(xp.isnan(g.stance_slide[..., 0]), xp.nan, 1.0)
-        * (g.stance_steps[..., 0] * dt),
-        "stance_time_r": xp.where(xp.isnan(g.stance_slide[..., 1]), xp.nan, 1.0)
-        * (g.stance_steps[..., 1] * dt),
+        "stance_time_l": stance_time[..., 0],
+        "stance_time_r": stance_time[..., 1],
+        "swing_l": g.swing[..., 0],
+        "swing_r": g.swing[..., 1],
+        # the larger foot's (NaN where either foot's is undefined)
+        "stance_slide_rate": _larger(stance_rate, xp),
+        "scuff_share": _larger(scuff_share, xp),
     }
+
+
+def _larger(v, xp):
+    """The larger of the two feet's v (..., 2); NaN if either is NaN."""
+    return xp.where(xp.isnan(v).any(axis=-1), xp.nan, xp.nan_to_num(v).max(axis=-1))
 
 
 def sole_corners(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
@@ -350,19 +386,34 @@ class GaitStats:
         return asdict(self)
 
 
-def analyse(model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01) -> GaitStats:
+def analyse(
+    model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01, loads: dict | None = None
+) -> GaitStats:
     """Gait statistics of a qpos trajectory (T, nq) at the control rate `dt`, its first row the
     start: the same `update` the walks fold, over the exact sole poses of each row.
 
+    A trajectory of poses carries no contact forces: the load measures come from the walk's own
+    record, `loads` (a walk's result or History row: stance_slide_l/_r, stance_time_l/_r,
+    scuff_l/_r, swing_l/_r); without them the walk is not judged walking.
+
     Walking means: each foot lifts at least MIN_LIFTS times, the lifts alternate between the feet
     (MIN_ALTERNATION), both feet are rarely up together (MAX_BOTH_AIR: not hopping), each foot
-    makes most of its forward travel in the air (MIN_AIR_TRAVEL: not shuffling), and the loaded
-    soles do not slide (MAX_SLIP_RATE).
+    makes most of its forward travel in the air (MIN_AIR_TRAVEL: not shuffling), its stance sole
+    slides no faster than the contact's creep (MAX_STANCE_SLIDE_RATE), and its swing drags along
+    the floor for at most MAX_SCUFF_SHARE of its travel.
     """
     corners = sole_corners(model, qpos)
     g = start(corners[0])
     for c in corners[1:]:
         g = update(g, c)
+    if loads is not None:
+        pair = lambda f: np.array([loads[f + "_l"], loads[f + "_r"]], float)  # noqa: E731
+        g = g.replace(
+            stance_slide=pair("stance_slide"),
+            scuff=pair("scuff"),
+            swing=pair("swing"),
+            stance_steps=np.round(np.nan_to_num(pair("stance_time")) / dt).astype(np.int32),
+        )
     s = summary(g, len(qpos) - 1, dt)
     heights = corners[..., 2].min(axis=2)  # (T, 2)
     share = np.where(g.travel > 0, g.air_travel / np.where(g.travel > 0, g.travel, 1.0), 0.0)

@@ -227,6 +227,10 @@ class WalkResult:
     scuff: jax.Array
     stance_time_l: jax.Array
     stance_time_r: jax.Array
+    swing_l: jax.Array
+    swing_r: jax.Array
+    stance_slide_rate: jax.Array
+    scuff_share: jax.Array
 
     def as_dict(self) -> dict:
         """Fields by name (the search loop records every one)."""
