@@ -97,6 +97,8 @@ def _print_walk(res: dict, as_json: bool) -> None:
         f"walking {g['walking']}"
     )
     if "stance_slide" in res:  # measured by load (gait.STANCE_LOAD of the weight)
+        from mjxcpg.walk import gait
+
         print(
             f"soles: stance slide L/R {res['stance_slide_l'] * 1e3:.1f}/"
             f"{res['stance_slide_r'] * 1e3:.1f} mm, scuff L/R {res['scuff_l'] * 1e3:.1f}/"

@@ -85,7 +85,7 @@ def test_comparison_page_holds_counts_tests_figure_gaits_and_settings(made):
     assert "Holm-adjusted" in text and "random search finds more than the GA" in text
     meta = json.loads((made / "cmp" / "ga" / "seed_0" / "meta.json").read_text())
     assert meta["model"]["sha256"] in text and meta["model"]["file"] in text
-    assert "CPU (this page)" in text and "max_slip_rate" in text
+    assert "CPU (this page)" in text and "max_stance_slide_rate" in text
     assert text.count('class="gait"') == 6  # 3 per algorithm
     assert "mjxcpg evaluate --params " in text and "GAIN1" in text and "BIAS4" in text
     _animations_or_notice(text, 6)

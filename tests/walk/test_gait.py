@@ -24,19 +24,20 @@ def native(space):
 
 def _stats(ev, x):
     tr = ev.trace(np.array(x))
-    return tr, gait.analyse(ev.model, tr.qpos)
+    return tr, gait.analyse(ev.model, tr.qpos, loads=tr.result)
 
 
 def test_walker_steps_but_its_creeping_soles_slide_past_the_limit(native, monkeypatch):
     """On the 0.1 model (soles creeping at up to 15 mm/s) its walker lifts and alternates its
-    feet, but its loaded soles slide over MAX_SLIP_RATE: not walking. Without the slip limit
-    the rest of the definition calls it walking, so the slip is what drops it."""
+    feet, but its stance soles slide faster than MAX_STANCE_SLIDE_RATE: not walking. Without
+    that limit the rest of the definition calls it walking, so the slide is what drops it."""
     tr, st = _stats(native, WALKER)
     assert tr.result["reward"] >= 0.1 and not tr.result["fell"]
     assert min(st.lifts) >= gait.MIN_LIFTS and st.alternation >= gait.MIN_ALTERNATION
-    assert max(st.slip) / 6.0 > gait.MAX_SLIP_RATE and not st.walking
-    monkeypatch.setattr(gait, "MAX_SLIP_RATE", np.inf)
-    assert gait.analyse(native.model, tr.qpos).walking
+    assert tr.result["stance_slide_rate"] > 10 * gait.MAX_STANCE_SLIDE_RATE and not st.walking
+    monkeypatch.setattr(gait, "MAX_STANCE_SLIDE_RATE", np.inf)
+    assert gait.analyse(native.model, tr.qpos, loads=tr.result).walking
+    assert not gait.analyse(native.model, tr.qpos).walking  # no load measures: not judged
 
 
 def test_shuffler_is_not_walking(native):

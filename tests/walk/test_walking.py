@@ -27,7 +27,8 @@ def test_in_walk_gait_matches_analyse_of_the_trace(native, walked):
     """The walks sample the soles 2 ms before each control step ends, `analyse` after it: lifts
     within one, slip within 1 cm, the same walking verdict."""
     for i, x in enumerate(WALKERS):
-        st = gait.analyse(native.model, native.trace(x).qpos)
+        tr = native.trace(x)
+        st = gait.analyse(native.model, tr.qpos, loads=tr.result)
         assert abs(int(walked.lifts_l[i]) - st.lifts[0]) <= 1
         assert abs(int(walked.lifts_r[i]) - st.lifts[1]) <= 1
         np.testing.assert_allclose([walked.slip_l[i], walked.slip_r[i]], st.slip, atol=0.01)
@@ -36,20 +37,25 @@ def test_in_walk_gait_matches_analyse_of_the_trace(native, walked):
 
 
 def test_readme_walkers_verdicts_on_the_welded_model(walked):
-    """Of the README walkers (found on nao_v2.xml), the welded model walks the last three; the
-    first slides 15-17 cm and falls."""
-    assert walked.walking.tolist() == [False, True, True, True]
+    """Of the README walkers (found on nao_v2.xml), the welded model walks walker 3 only: the
+    first falls (its `slip` 15-17 cm), walkers 2 and 4 step but slide a stance sole faster than
+    the contact's creep bound."""
+    assert walked.walking.tolist() == [False, False, True, False]
+    limit = gait.MAX_STANCE_SLIDE_RATE
+    assert walked.stance_slide_rate[1] > 3 * limit and walked.stance_slide_rate[3] > limit
     assert walked.fell[0] and walked.slip[0] > 0.12
 
 
 def test_a_sliding_set_does_not_walk():
-    """The 0.2 model's best walker by reward (+0.31) steps, but slides 18-21 cm in 6 s: over
-    the slip limit, so not walking, though it alternates its lifts."""
+    """The 0.2 model's best walker by reward (+0.31) steps, but its stance soles slide 15-24 mm
+    in their 4 s of stance, over five times the stance-slide limit: not walking, though it
+    alternates its lifts."""
     path = C.MODEL_V2_XML
     ev = Evaluator(backend="native", model=load_model(path), model_path=path)
     r = ev(WALKERS[:1])
     assert r.reward[0] > 0.25 and min(r.lifts_l[0], r.lifts_r[0]) >= gait.MIN_LIFTS
-    assert r.slip[0] / 6.0 > gait.MAX_SLIP_RATE
+    assert r.alternation[0] >= gait.MIN_ALTERNATION
+    assert r.stance_slide_rate[0] > 5 * gait.MAX_STANCE_SLIDE_RATE
     assert not r.walking[0]
 
 
@@ -101,9 +107,9 @@ def test_resume_refuses_a_changed_walking_definition(monkeypatch):
     from mjxcpg.search.context import differences
 
     saved = {"gait": gait.definition()}
-    monkeypatch.setattr(gait, "MAX_SLIP_RATE", gait.MAX_SLIP_RATE / 2)
+    monkeypatch.setattr(gait, "MAX_STANCE_SLIDE_RATE", gait.MAX_STANCE_SLIDE_RATE / 2)
     diff = differences(saved, {"gait": gait.definition()})
-    assert len(diff) == 1 and diff[0].startswith("gait.max_slip_rate")
+    assert len(diff) == 1 and diff[0].startswith("gait.max_stance_slide_rate")
 
 
 def test_the_walk_objective_pays_only_walks():
