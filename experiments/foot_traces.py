@@ -1,7 +1,14 @@
-"""Foot traces of two gaits BO found (default `mjxcpg compare`, seed 0, on the welded model):
-its best set by reward, which steps but slides its stance soles, and the walking set with the
-least slip. Each sole's centre in the floor plane over the 6 s walk, dots where the sole is down
-(`gait.LIFT_HEIGHT`): a planted sole is a tight cluster, a sliding one a streak.
+"""Foot traces of gaits just inside and just outside each walking limit on the soles, on the
+welded model, native backend, replayed on MuJoCo C with `mj_contactForce` at every control step
+(`mjxcpg.study.stance.replay`, the in-walk measure's reference).
+
+One row per gait. Left: each sole's lowest corner in the floor plane over the 6 s walk, thick
+dots where the sole is in stance (its floor contacts carry at least `gait.STANCE_LOAD` of the
+weight), small crosses where it is out of stance but within `gait.LIFT_HEIGHT` of the floor
+(scuffing). Right, for the stance-slide pair: each foot's running stance slide against its
+running stance time, with the limit `gait.MAX_STANCE_SLIDE_RATE` as a line of that slope; for
+the scuff pair: each foot's running scuff against its running swing, with `gait.MAX_SCUFF_SHARE`
+as the line. A foot whose curve ends above its line is over the limit.
 
     python experiments/foot_traces.py [--out docs/foot_traces.png]
 """
@@ -13,14 +20,54 @@ from pathlib import Path
 
 import numpy as np
 
-SETS = {
-    "BO's best, +0.430: steps, but its soles slide 0.029 m/s (not walking)": (
-        "0.792452,0.505676,0.010000,0.649214,0.010000,1.000000,-0.287306,0.500000,-0.207633,1.000000"
+# (title, parameters, which limit the right panel holds it to). The stance-slide pair is README
+# walkers 3 and 4 (tests/data/walkers.json); the scuff pair was picked from the 10-seed study's
+# runs (docs/results.md): the stepping sets (every criterion but the scuff share met) whose
+# larger scuff share lies nearest below and nearest above the limit.
+SETS = [
+    (
+        "README walker 3: stance soles within the creep bound (walking)",
+        "walker:3",
+        "stance",
     ),
-    "BO's walker with the least slip, +0.106: 0.009 m/s (walking)": (
-        "0.292922,0.126810,0.010000,1.000000,0.010000,0.883793,-0.143079,0.500000,-0.264602,1.000000"
+    (
+        "README walker 4: its right stance sole just over it (not walking)",
+        "walker:4",
+        "stance",
     ),
-}
+    ("SCUFF_INSIDE", None, "scuff"),
+    ("SCUFF_OUTSIDE", None, "scuff"),
+]
+
+
+def _walker(i: int) -> str:
+    """README walker i (1-based) as a parameter string."""
+    import json
+
+    rows = json.loads(Path("tests/data/walkers.json").read_text())["walkers"]
+    return ",".join(repr(v) for v in rows[i - 1]["params"])
+
+
+def force_plate(s: dict, dt: float = 0.01) -> str:
+    """What a force plate under each sole would report of a replayed walk's series: duty factor,
+    double support, and the slide of each stance phase (those of 0.1 s or more, and the largest
+    made in a shorter one: a touch-down skid crossing the stance line)."""
+    st = s["stance"]
+    parts = [f"double support {(st[:, 0] & st[:, 1]).mean():.0%}"]
+    for k, foot in enumerate("LR"):
+        edges = np.diff(np.r_[0, st[:, k].astype(int), 0])
+        phases = zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True)
+        slide = s["stance_slide"][:, k]
+        per = [((e - b) * dt, (slide[e - 1] - slide[b]) * 1e3) for b, e in phases]
+        long = [mm for t, mm in per if t >= 0.1]
+        short = [mm for t, mm in per if t < 0.1]
+        parts.append(
+            f"{foot}: duty {st[:, k].mean():.0%}, {len(long)} stances of >= 0.1 s sliding "
+            f"{np.median(long) if long else np.nan:.2f} mm (median), "
+            f"{max(long, default=np.nan):.2f} mm (max); shorter stances "
+            f"{max(short, default=0.0):.2f} mm (max)"
+        )
+    return "; ".join(parts)
 
 
 def main() -> int:
@@ -33,24 +80,58 @@ def main() -> int:
     import matplotlib.pyplot as plt
 
     from mjxcpg.evaluator import Evaluator
+    from mjxcpg.study import stance
     from mjxcpg.walk import gait
 
     ev = Evaluator(backend="native")
-    fig, axes = plt.subplots(len(SETS), 1, figsize=(9, 6.5))
-    for ax, (name, text) in zip(axes, SETS.items(), strict=True):
-        tr = ev.trace(np.array([float(v) for v in text.split(",")]))
-        corners = gait.sole_corners(ev.model, tr.qpos)  # (T, 2, 4, 3)
-        down = corners[..., 2].min(axis=-1) <= gait.LIFT_HEIGHT
+    fig, axes = plt.subplots(
+        len(SETS), 2, figsize=(11, 2.6 * len(SETS)), gridspec_kw={"width_ratios": [2.2, 1]}
+    )
+    for row, (title, text, limit) in zip(axes, SETS, strict=True):
+        if text.startswith("walker:"):
+            text = _walker(int(text.split(":")[1]))
+        x = np.array([float(v) for v in text.split(",")])
+        tr = ev.trace(x)
+        ref, s = stance.replay(ev.model, tr.targets, ev.cfg, series=True)
+        r = tr.result
+        down = s["low"][..., 2] <= gait.LIFT_HEIGHT  # (T, 2)
+        top, right = row
         for k, (foot, colour) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
-            xy = corners[:, k].mean(axis=1)[:, :2]
-            ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.6, label=f"{foot} sole")
-            ax.scatter(xy[down[:, k], 0], xy[down[:, k], 1], s=3, color=colour)
-        ax.set_title(name, fontsize=9)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, loc="upper left")
+            xy = s["low"][:, k, :2]
+            top.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.5, label=f"{foot} sole")
+            st = s["stance"][:, k]
+            top.scatter(xy[st, 0], xy[st, 1], s=6, color=colour, label=f"{foot}: in stance")
+            sc = down[:, k] & ~st
+            top.scatter(xy[sc, 0], xy[sc, 1], s=8, marker="x", lw=0.6, color="k" if k else "0.4")
+            if limit == "stance":
+                t, v = s["stance_time"][:, k], s["stance_slide"][:, k] * 1e3
+                right.plot(t, v, color=colour, label=f"{foot}: {v[-1] / t[-1]:.2f} mm/s")
+            else:
+                t, v = s["swing"][:, k] * 1e3, s["scuff"][:, k] * 1e3
+                right.plot(t, v, color=colour, label=f"{foot}: {v[-1] / t[-1]:.0%}")
+        if limit == "stance":
+            t = np.array([0.0, s["stance_time"][-1].max()])
+            rate = gait.MAX_STANCE_SLIDE_RATE * 1e3
+            right.plot(t, rate * t, "k--", lw=0.8, label=f"limit {rate:.2f} mm/s")
+            right.set_xlabel("time in stance (s)")
+            right.set_ylabel("stance slide (mm)")
+        else:
+            t = np.array([0.0, s["swing"][-1].max() * 1e3])
+            share = gait.MAX_SCUFF_SHARE
+            right.plot(t, share * t, "k--", lw=0.8, label=f"limit {share:.0%}")
+            right.set_xlabel("swing travel (mm)")
+            right.set_ylabel("scuff (mm)")
+        verdict = "walking" if r["walking"] else "not walking"
+        top.set_title(f"{title}: reward {r['reward']:+.3f}, {verdict}", fontsize=9)
+        top.set_aspect("equal")
+        top.set_xlabel("x (m)")
+        top.set_ylabel("y (m)")
+        top.grid(alpha=0.3)
+        right.legend(fontsize=7, loc="upper left")
+        right.grid(alpha=0.3)
+        assert ref.stance_slide == s["stance_slide"][-1].tolist()
+        print(f"{title}: {force_plate(s, ev.cfg.control_dt)}")
+    axes[0, 0].legend(fontsize=6, loc="lower right", ncol=2)
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)

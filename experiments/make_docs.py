@@ -26,6 +26,9 @@ block's page):
   counts table with the walking line (median and quartiles), distinct walking gaits, those that
   transfer and repeats per run, the rank tests and the report's claims on its lines and on walks,
   the figure.
+- soles: the walking definition's limits on the soles over every walk of the compare stage's
+  runs (read back): per algorithm, the steppers each limit keeps, the walking sets, the old
+  `slip` limit's verdict beside them; the steppers' stance-slide rates and scuff shares.
 - walk: the same under `--objective walk` (experiments/walk.toml: random, BO, CMA-ES, Optuna's
   CMA-ES; 10 seeds): what a search finds when only walks pay.
 - bo_repeats: BO without its minimum separation (experiments/bo_repeats.toml, 10 seeds) against
@@ -53,6 +56,7 @@ STAGES = (
     "fidelity",
     "default",
     "compare",
+    "soles",
     "walk",
     "bo_repeats",
     "variants",

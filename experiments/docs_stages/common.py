@@ -25,6 +25,7 @@ PAGES = {
     "model_choices": DOCS / "model.md",
     "contacts": DOCS / "walking.md",
     "contact": DOCS / "walking.md",
+    "soles": DOCS / "walking.md",
     "bo_repeats": DOCS / "algorithms.md",
     "sweep": DOCS / "results.md",
     "default": DOCS / "results.md",

@@ -216,6 +216,14 @@ def _leaders(algos: list[str], budget: int, by: dict, per_run: dict) -> tuple[st
     return "\n\n" + " ".join(most), lead
 
 
+def _leaderboard(out: Path) -> str:
+    """The comparison's leaderboard (what `mjxcpg show` prints and writes to leaderboard.csv)."""
+    from mjxcpg.study.compare import leaderboard_table, show
+
+    shown = show(out)
+    return leaderboard_table(shown.board, shown.cfg).markdown()
+
+
 def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[str, dict]:
     """The docs' text for a finished comparison: counts, per-run measures, rank tests and
     the report's claims on the report's lines and on walks; and the raw figures."""
@@ -236,6 +244,7 @@ def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[st
     text += _claims(algos, tests)
     most, lead = _leaders(algos, cfg["budget"], by, per_run)
     text += most
+    text += "\n\n" + _leaderboard(out)
     data = {"config": cfg, "rows": got["rows"], "tests": tests, "extras": extras,
             "shard_wall_s": shard_wall, "lead": lead, "transfer_walks": walks,
             "transfer_seconds": secs}  # fmt: skip

@@ -6,16 +6,15 @@ its own study, named `<algorithm>-seed<seed>` and maximising, with the run's con
 study's user attributes (algorithm, seed, budget, options, objective, backend, walk, model file
 and SHA-256, fixed constants, version, the CPU where the run recorded one, the run directory).
 
-Each evaluation is a finished trial, numbered as the History numbers it: the searched
-parameters in physical units, each a `FloatDistribution` over the run's search range, the
-reward as its value, and as user attributes the evaluation's index and batch and every other
-outcome the walk recorded (fell, steps, dx, dy, walking, slip first, then diverged,
-report_reward under `--objective walk`, and the rest of the gait). A trial starts and
+Each evaluation is a finished trial, numbered as the History numbers it: the searched parameters
+in physical units, each a `FloatDistribution` over the run's search range, the reward as its
+value, and as user attributes the evaluation's index and batch and every other outcome the walk
+recorded (fell, steps, dx, dy, walking, stance_slide_rate, scuff_share, slip first, then
+diverged, report_reward under `--objective walk`, and the rest of the gait). A trial starts and
 completes when its batch did. Optuna refuses a NaN value for a complete trial, and an infinite
-one would stand as the study's best: an evaluation whose reward is not finite (the algorithm
-was told `history.NONFINITE_REWARD` instead) is a FAIL trial, its reward and what the
-algorithm was told kept as `reward` and `reward_told`, its system attribute `fail_reason`
-saying why.
+one would stand as the study's best: an evaluation whose reward is not finite (the algorithm was
+told `history.NONFINITE_REWARD` instead) is a FAIL trial, its reward and what the algorithm was
+told kept as `reward` and `reward_told`, its system attribute `fail_reason` saying why.
 
 The file is written under a temporary name beside it and renamed when whole, so an error
 leaves nothing behind; an existing file is replaced whole (as `table` replaces a CSV), never
@@ -43,7 +42,8 @@ JOURNAL_FORMAT = ".log"
 FORMATS = (*SQLITE_FORMATS, JOURNAL_FORMAT)
 DASHBOARD_EXTRA = "pip install 'mjxcpg[dashboard]' (optuna and optuna-dashboard)"
 # The outcomes a trial shows first; every other recorded field follows in name order.
-FIRST_ATTRS = ("fell", "steps", "dx", "dy", "walking", "slip", "diverged", "report_reward")
+FIRST_ATTRS = ("fell", "steps", "dx", "dy", "walking", "stance_slide_rate", "scuff_share", "slip",
+               "diverged", "report_reward")  # fmt: skip
 # Fields that are not outcomes of the walk: the value, the parameters, the cube point.
 _NOT_ATTRS = {"reward", "reward_told", "params", "U", "index", "batch"}
 

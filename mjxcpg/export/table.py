@@ -2,10 +2,10 @@
 
 One row per evaluation: algorithm, seed, index, batch, every searched parameter in physical
 units (named as the run's search space names them), reward, fell, steps, dx, dy, diverged, the
-gait measured in the walk (walking, slip and the per-foot statistics of `mjxcpg.walk.gait`,
-then what the soles carry: stance slide, scuff, stance time) and the wall time of the batch it
-was walked in. A comparison gives the rows of every run in it, algorithm by algorithm, seed by
-seed.
+gait measured in the walk (walking, the stance-slide rate and scuff share, slip and the per-foot
+statistics of `mjxcpg.walk.gait`, then what the soles carry: stance slide, scuff, swing, stance
+time) and the wall time of the batch it was walked in. A comparison gives the rows of every run
+in it, algorithm by algorithm, seed by seed.
 
 The same command writes Optuna storage for optuna-dashboard when the file ends in .db, .sqlite
 or .log (`mjxcpg.export.optuna`); this module finds the runs and checks the file for both.
@@ -25,10 +25,11 @@ from mjxcpg.search.context import run_space
 from mjxcpg.walk.gait import GAIT_FIELDS
 
 # the report's outcome (under --objective walk, `reward` is the objective and `report_reward` the
-# report's), then the gait measured in the walk: `walking` and `slip` (the larger foot's slip
-# path, m) first, then the rest of gait.GAIT_FIELDS. A run recorded before 0.3 has only the first
-# outcome columns.
-_FIRST_GAIT = ("walking", "slip")
+# report's), then the gait measured in the walk: `walking`, what its limits on the soles read
+# (`stance_slide_rate`, `scuff_share`: the larger foot's) and `slip` (the larger foot's geometric
+# slip path, m) first, then the rest of gait.GAIT_FIELDS. A run recorded before 0.3 has only the
+# first outcome columns.
+_FIRST_GAIT = ("walking", "stance_slide_rate", "scuff_share", "slip")
 RESULT_COLUMNS = (
     "reward",
     "report_reward",

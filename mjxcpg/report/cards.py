@@ -12,7 +12,11 @@ from mjxcpg.report.sections import cell
 _GAIT_ROWS = (  # (label, left field, right field or None, format)
     ("lifts", "lifts_l", "lifts_r", "{:.0f}"),
     ("air time (s)", "air_time_l", "air_time_r", "{:.2f}"),
-    ("loaded-sole slip (m)", "slip_l", "slip_r", "{:.3f}"),
+    ("stance slide (m)", "stance_slide_l", "stance_slide_r", "{:.4f}"),
+    ("stance time (s)", "stance_time_l", "stance_time_r", "{:.2f}"),
+    ("scuff (m)", "scuff_l", "scuff_r", "{:.3f}"),
+    ("swing (m)", "swing_l", "swing_r", "{:.3f}"),
+    ("slip: lowest corner near the floor (m)", "slip_l", "slip_r", "{:.3f}"),
     ("forward travel in the air (m)", "air_dx_l", "air_dx_r", "{:.3f}"),
     ("forward travel in stance (m)", "stance_dx_l", "stance_dx_r", "{:.3f}"),
     ("both feet up (fraction)", "both_air", None, "{:.3f}"),
@@ -69,7 +73,6 @@ def gait_card(
                 f"{r['reward']:+.4f}, fell {bool(r['fell'])}, walking {bool(r['walking'])}",
             ]
         )
-    steps = max(int(rec.get("steps", horizon) or horizon), 1)
     gait_rows = []
     shown_fields = set()
     for label, left, right, fmt in _GAIT_ROWS:
@@ -78,9 +81,21 @@ def gait_card(
         shown_fields |= {left, right}
         value = _f(fmt, rec[left]) + (f" / {_f(fmt, rec[right])}" if right else "")
         gait_rows.append([label + (" L / R" if right else ""), value])
-    if "slip" in rec:
+    if "stance_slide_rate" in rec:  # what the walking limits on the soles read
+        from mjxcpg.walk.gait import MAX_SCUFF_SHARE, MAX_STANCE_SLIDE_RATE
+
+        shown_fields |= {"stance_slide_rate", "scuff_share"}
         gait_rows.append(
-            ["slip per second walked (m/s)", f"{rec['slip'] / (steps * control_dt):.4f}"]
+            [
+                "stance slide per second in stance, larger foot (mm/s)",
+                f"{rec['stance_slide_rate'] * 1e3:.2f} (limit {MAX_STANCE_SLIDE_RATE * 1e3:.2f})",
+            ]
+        )
+        gait_rows.append(
+            [
+                "scuff share of the swing, larger foot",
+                f"{rec['scuff_share']:.0%} (limit {MAX_SCUFF_SHARE:.0%})",
+            ]
         )
     for name in GAIT_FIELDS:  # any gait field without a row above
         if name in rec and name not in shown_fields and name != "walking":

@@ -16,9 +16,10 @@ The definition (`mjxcpg.walk.gait`): a sole is in stance while its floor contact
 sum to at least `gait.STANCE_LOAD` of the robot's weight; its centre of pressure is their
 force-weighted contact point. Over consecutive samples t, t + 1 with the sole in stance at both,
 the stance slide adds how far horizontally the material point under the centre of pressure at t
-moved by t + 1; the scuff adds, over samples with the sole's lowest corner within
-`gait.LIFT_HEIGHT` of the floor at both and the sole not in stance at t, the horizontal travel of
-its lowest material corner at t. No sole is in stance before the first sample.
+moved by t + 1; the swing adds, over samples with the sole not in stance at t, the horizontal
+travel of its lowest material corner at t, and the scuff adds that travel where, besides, the
+sole's lowest corner is within `gait.LIFT_HEIGHT` of the floor at both. No sole is in stance
+before the first sample.
 """
 
 from __future__ import annotations
@@ -43,11 +44,14 @@ class StanceStats:
         stance_slide: m each stance sole's centre-of-pressure material point slid.
         scuff: m each light, down sole's lowest corner travelled.
         stance_time: s each sole was in stance.
+        swing: m each sole's lowest corner travelled out of stance, up or down (the scuff
+            share's denominator).
     """
 
     stance_slide: tuple[float, float]
     scuff: tuple[float, float]
     stance_time: tuple[float, float]
+    swing: tuple[float, float] = (np.nan, np.nan)
 
     @property
     def larger(self) -> float:
@@ -84,6 +88,8 @@ class _Meter:
         self.prev = None  # per foot: (in stance, CoP in the sole's frame, CoP in world)
         self.low = None  # per foot: (lowest corner in the box's frame and world, down)
         self.slide, self.scuff, self.steps = np.zeros(2), np.zeros(2), np.zeros(2)
+        self.swing = np.zeros(2)
+        self.series: list[dict] | None = None  # per sample, where asked for (`replay`)
 
     def _loads(self, d: mujoco.MjData):
         """Normal force and centre of pressure (world) of each foot's floor contacts."""
@@ -122,11 +128,26 @@ class _Meter:
                 if was and stance:
                     self.slide[k] += float(np.hypot(*(pos + rot @ local - at)[:2]))
                 lc, lw, was_down = self.low[k]
-                if was_down and down and not was:
-                    self.scuff[k] += float(np.hypot(*(pos + rot @ lc - lw)[:2]))
+                travel = float(np.hypot(*(pos + rot @ lc - lw)[:2]))
+                if not was:
+                    self.swing[k] += travel
+                    if was_down and down:
+                        self.scuff[k] += travel
             now.append((stance, rot.T @ (cop - pos), cop))
             low.append((corners[j], world[j], down))
         self.prev, self.low = now, low
+        if self.series is not None:
+            self.series.append(
+                {
+                    "stance": [p[0] for p in now],
+                    "cop": [p[2][:2] for p in now],
+                    "low": [w[1] for w in low],
+                    "stance_slide": self.slide.copy(),
+                    "scuff": self.scuff.copy(),
+                    "swing": self.swing.copy(),
+                    "stance_time": self.steps * self.dt,
+                }
+            )
 
     def stats(self) -> StanceStats:
         """The sums as they stand."""
@@ -134,30 +155,44 @@ class _Meter:
             stance_slide=(float(self.slide[0]), float(self.slide[1])),
             scuff=(float(self.scuff[0]), float(self.scuff[1])),
             stance_time=(float(self.steps[0] * self.dt), float(self.steps[1] * self.dt)),
+            swing=(float(self.swing[0]), float(self.swing[1])),
         )
 
 
-def replay(m: mujoco.MjModel, targets: np.ndarray, cfg: rollout.WalkConfig | None = None):
+def replay(
+    m: mujoco.MjModel,
+    targets: np.ndarray,
+    cfg: rollout.WalkConfig | None = None,
+    series: bool = False,
+):
     """A native walk's stance measures, replayed from its CPG targets on MuJoCo C.
 
     Args:
         m: the walked model.
         targets: (T, 12) the CPG targets the walk sent (`Evaluator.trace(x).targets`).
         cfg: the walk's settings (default: the default walk), for its control period.
+        series: also return the measures sample by sample.
 
     Returns:
-        StanceStats, sampled after each control step's last physics step.
+        StanceStats, sampled after each control step's last physics step; with `series`,
+        (StanceStats, dict of (T, 2, ...) arrays: "stance" (bool), "cop" (world x, y), "low"
+        (the lowest corner, world), and the running "stance_slide", "scuff", "swing" (m) and
+        "stance_time" (s)).
     """
     cfg = cfg or rollout.WalkConfig()
     act = actuator_ids(m, cpg.CPG_JOINTS)
     n_sub = rollout.substeps(m, cfg)
     d = stand_mjdata(m)
     meter = _Meter(m, cfg.control_dt, weight(m))
+    meter.series = [] if series else None
     for target in targets:
         d.ctrl[act] = target
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
         meter.sample(d)  # the last step's contact solution and poses, as the walk samples
+    if series:
+        keys = meter.series[0] if meter.series else {}
+        return meter.stats(), {k: np.array([s[k] for s in meter.series]) for k in keys}
     return meter.stats()
 
 

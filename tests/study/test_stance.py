@@ -19,7 +19,8 @@ def native():
 
 def test_native_walks_agree_with_mj_contact_force(native):
     """Replayed from their targets, `mj_contactForce` at every control step gives the walks'
-    own stance slide, scuff and stance time (float32 folding: within 0.2 mm and one step)."""
+    own stance slide, scuff, swing and stance time (float32 folding: within 0.2 mm and one
+    step); the series the docs' figure plots ends where the sums do."""
     for x in WALKERS:
         tr = native.trace(x)
         ref = stance.replay(native.model, tr.targets, native.cfg)
@@ -30,7 +31,12 @@ def test_native_walks_agree_with_mj_contact_force(native):
             [*ref.stance_slide, *ref.scuff],
             atol=2e-4,
         )
+        np.testing.assert_allclose([r["swing_l"], r["swing_r"]], ref.swing, atol=1e-3)
         np.testing.assert_allclose([r["stance_time_l"], r["stance_time_r"]], ref.stance_time)
+    same, series = stance.replay(native.model, tr.targets, native.cfg, series=True)
+    assert same == ref and len(series["stance"]) == len(tr.targets)
+    np.testing.assert_array_equal(series["stance_slide"][-1], ref.stance_slide)
+    np.testing.assert_array_equal(series["swing"][-1], ref.swing)
 
 
 def test_an_mjx_walk_agrees_with_its_own_states_forward_computed():
