@@ -73,7 +73,7 @@ best_run = max(runs, key=lambda h: h.reward.max())
 x_best = best_run["params"][np.argmax(best_run.reward)]
 trace = ev.trace(x_best)
 print(trace.result)
-print(gait.analyse(ev.model, trace.qpos))
+print(gait.analyse(ev.model, trace.qpos, loads=trace.result))
 
 # %%
 from mjxcpg.media.plots import plot_walk

@@ -32,7 +32,6 @@ def run(fresh: bool) -> None:
     from mjxcpg.evaluator import Evaluator
     from mjxcpg.model import constants as C
     from mjxcpg.model.robot import joint_qpos_adr, load_model, stand_qpos
-    from mjxcpg.walk import gait
     from mjxcpg.walk.space import SearchSpace
 
     space = SearchSpace.default()
@@ -59,15 +58,11 @@ def run(fresh: bool) -> None:
     for name, path in paths.items():
         model = load_model(path)
         ev = Evaluator(backend="native", model=model, model_path=path)
-        verdict[name] = [gait.analyse(model, ev.trace(x[i]).qpos).walking for i in q]
-    verdict = {k: np.array(v, bool) for k, v in verdict.items()}
+        verdict[name] = np.asarray(ev(x[q]).walking, bool)  # the walks' own verdicts
     full = load_model(C.MODEL_V2_XML)
     idle = joint_qpos_adr(full, C.IDLE_JOINTS)
     dev = [float(np.abs(t[:, idle] - stand_qpos(full)[idle]).max()) for t in traces["full"]]
-    wgait = {
-        name: [gait.analyse(load_model(p), t).walking for t in traces[name]]
-        for name, p in paths.items()
-    }
+    wgait = {name: np.asarray(r.walking, bool).tolist() for name, r in wres.items()}
     data = {
         "machine": machine(),
         "fall_agreement": agree,
@@ -109,7 +104,7 @@ def welded_text(res, wres, verdict, wgait, dev, wall, agree, n_q) -> str:
     text += (
         f"\n\nThe same 1200 uniform sets (`mjxcpg sweep -n 1200 --seed 0`'s), native backend, "
         f"{machine()}: fall verdicts agree on **{agree:.1%}** of them; of the {n_q} sets "
-        f">= 0.07 on either model, `gait.analyse` gives the same walking verdict on both for "
+        f">= 0.07 on either model, the walks give the same walking verdict on both for "
         f"{both}. Sweep wall time {wall['full'] / wall['welded']:.2f}x shorter on the welded "
         "model.\n\nThe README walkers (`tests/data/walkers.json`, found on the full model):\n\n"
     )
