@@ -1,17 +1,21 @@
-"""What a walk looks like: foot clearance, stepping, slip, and the check that it is a real walk.
+"""What a walk looks like: foot clearance, stepping, what the soles carry, and the check that it
+is a real walk.
 
-A reward of 0.1 can come from walking, or from sliding, shuffling or hopping forward. `analyse`
-tells them apart from the trajectory: a foot is in the air when the lowest corner of its sole is
-more than `LIFT_HEIGHT` above the floor; a walk has several lifts of each foot, alternating, with
-both feet rarely airborne at once, and each foot moving forward mostly while lifted.
-
-`slip` is geometric: the path of a sole's lowest corner while it is within `LIFT_HEIGHT` of the
-floor, whether or not it carries weight. Where the model has the soles' contact sensors
-(`mjxcpg.model.robot.add_sole_sensors`), every walk also measures what the soles carry
+A reward of 0.1 can come from walking, or from sliding, shuffling, hopping or dragging forward.
+A foot is in the air when the lowest corner of its sole is more than `LIFT_HEIGHT` above the
+floor; a walk has several lifts of each foot, alternating, with both feet rarely airborne at
+once, and each foot moving forward mostly while lifted. Where the model has the soles' contact
+sensors (`mjxcpg.model.robot.add_sole_sensors`), every walk also measures what the soles carry
 (`SoleLoad`): a sole is in stance while its floor contacts carry at least `STANCE_LOAD` of the
 robot's weight; its stance slide is the horizontal path of the material point under its centre
-of pressure, over consecutive samples with the sole in stance at both; its scuff, the path of its
-lowest corner over consecutive samples with the sole down at both and not in stance at the first.
+of pressure, over consecutive samples with the sole in stance at both; its swing, the path of
+its lowest corner over samples with the sole out of stance at the first, and its scuff the part
+of that made with the sole down at both. A walk walks only if, besides, each foot's stance sole
+slides no faster than `MAX_STANCE_SLIDE_RATE` per second in stance and its scuff is at most
+`MAX_SCUFF_SHARE` of its swing (`is_walking`); without the sensors it never walks.
+
+`slip` is geometric: the path of a sole's lowest corner while it is within `LIFT_HEIGHT` of the
+floor, whether or not it carries weight. It is recorded and decides nothing.
 """
 
 from __future__ import annotations
