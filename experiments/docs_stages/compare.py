@@ -1,12 +1,13 @@
 """Stage compare: the 10-seed comparison (experiments/report.toml) as shard processes side by
-side, then `mjxcpg show`: counts, per-run measures, rank tests, the report's claims, the figure."""
+side, then `mjxcpg show`: counts, per-run measures, rank tests, the report's claims, the leaderboard,
+the figure; and the README's headline block."""
 
 from __future__ import annotations
 
 import shutil
 
 from docs_stages.common import DOCS, save, splice
-from docs_stages.comparison import comparison_text, run_comparison
+from docs_stages.comparison import comparison_text, headline_text, run_comparison
 
 
 def run(fresh: bool) -> None:
@@ -17,4 +18,5 @@ def run(fresh: bool) -> None:
         shutil.copy(out / f"{name}.csv", DOCS / f"compare_{name}.csv")
     text, data = comparison_text(out, "experiments/report.toml", wall)
     splice("compare", text)
+    splice("headline", headline_text(out, "experiments/report.toml"))
     save("compare", data)

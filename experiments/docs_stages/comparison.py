@@ -224,6 +224,27 @@ def _leaderboard(out: Path) -> str:
     return leaderboard_table(shown.board, shown.cfg).markdown()
 
 
+def headline_text(out: Path, config: str) -> str:
+    """The README's headline: each algorithm's counts and per-run measures at the budget
+    (median [quartiles] over seeds), then the leaderboard."""
+    got = _read(out, config)
+    cfg, by = got["cfg"], got["by"]
+    per_run = _per_run(got["extras"])
+    rows = []
+    for algo in cfg["algos"]:
+        if (algo, cfg["budget"], "0.07") not in by:
+            continue
+        cells = [cell(by[(algo, cfg["budget"], k)]) for k, _ in SHOWN_LINES]
+        for key in ("distinct_walking", "transfers"):
+            v = np.array(per_run.get(algo, {}).get(key, []), float)
+            v = v[np.isfinite(v)]
+            q25, med, q75 = np.percentile(v, [25, 50, 75]) if len(v) else (np.nan,) * 3
+            cells.append(f"{med:.0f} [{q25:.0f}, {q75:.0f}]" if len(v) else "–")
+        rows.append([algo, *cells])
+    head = ["algorithm", *(h for _, h in SHOWN_LINES), "distinct walking gaits", "transfer"]
+    return table(head, rows) + "\n\n" + _leaderboard(out)
+
+
 def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[str, dict]:
     """The docs' text for a finished comparison: counts, per-run measures, rank tests and
     the report's claims on the report's lines and on walks; and the raw figures."""
