@@ -30,7 +30,6 @@ PAGES = {
     "sweep": DOCS / "results.md",
     "default": DOCS / "results.md",
     "compare": DOCS / "results.md",
-    "headline": ROOT / "README.md",
     "walk": DOCS / "results.md",
     "variants": DOCS / "results.md",
     "robustness": DOCS / "results.md",

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import shutil
 
-from docs_stages.common import DOCS, save, splice
+from docs_stages.common import DOCS, ROOT, save, splice
 from docs_stages.comparison import comparison_text, headline_text, run_comparison
 
 
@@ -18,5 +18,16 @@ def run(fresh: bool) -> None:
         shutil.copy(out / f"{name}.csv", DOCS / f"compare_{name}.csv")
     text, data = comparison_text(out, "experiments/report.toml", wall)
     splice("compare", text)
-    splice("headline", headline_text(out, "experiments/report.toml"))
+    readme_headline(headline_text(out, "experiments/report.toml"))
+
+
+def readme_headline(text: str) -> None:
+    """Put `text` in the README's "Headline result" section, in place of what stands from its
+    first table to the comparison figure (the front page holds no generated-block markers)."""
+    readme = ROOT / "README.md"
+    doc = readme.read_text()
+    head = doc.index("## Headline result")
+    start = doc.index("\n| algorithm |", head) + 1
+    end = doc.index("\n![cumulative counts", start) + 1
+    readme.write_text(doc[:start] + text.strip() + "\n\n" + doc[end:])
     save("compare", data)
