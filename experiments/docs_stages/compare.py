@@ -1,6 +1,6 @@
 """Stage compare: the 10-seed comparison (experiments/report.toml) as shard processes side by
-side, then `mjxcpg show`: counts, per-run measures, rank tests, the report's claims, the leaderboard,
-the figure; and the README's headline block."""
+side, then `mjxcpg show`: counts, per-run measures, rank tests, the report's claims, the
+leaderboard, the figure; and the README's headline tables."""
 
 from __future__ import annotations
 
@@ -14,10 +14,11 @@ def run(fresh: bool) -> None:
     """The docs' 10-seed comparison (experiments/report.toml)."""
     out, wall = run_comparison("report", "experiments/report.toml", fresh)
     shutil.copy(out / "counts.png", DOCS / "compare.png")
-    for name in ("counts", "rank_tests", "extras"):
+    for name in ("counts", "rank_tests", "extras", "leaderboard"):
         shutil.copy(out / f"{name}.csv", DOCS / f"compare_{name}.csv")
     text, data = comparison_text(out, "experiments/report.toml", wall)
     splice("compare", text)
+    save("compare", data)
     readme_headline(headline_text(out, "experiments/report.toml"))
 
 
@@ -30,4 +31,3 @@ def readme_headline(text: str) -> None:
     start = doc.index("\n| algorithm |", head) + 1
     end = doc.index("\n![cumulative counts", start) + 1
     readme.write_text(doc[:start] + text.strip() + "\n\n" + doc[end:])
-    save("compare", data)
