@@ -2,10 +2,10 @@
 welded model, native backend, replayed on MuJoCo C with `mj_contactForce` at every control step
 (`mjxcpg.study.stance.replay`, the in-walk measure's reference).
 
-One row per gait. Left: each sole's lowest corner in the floor plane over the 6 s walk, thick
-dots where the sole is in stance (its floor contacts carry at least `gait.STANCE_LOAD` of the
-weight), small crosses where it is out of stance but within `gait.LIFT_HEIGHT` of the floor
-(scuffing). Right, for the stance-slide pair: each foot's running stance slide against its
+One row per gait. Left: each sole's centre in the floor plane over the 6 s walk, dots where the
+sole is in stance (its floor contacts carry at least `gait.STANCE_LOAD` of the weight), black
+crosses where it is out of stance but its lowest corner is within `gait.LIFT_HEIGHT` of the
+floor (scuffing). Right, for the stance-slide pair: each foot's running stance slide against its
 running stance time, with the limit `gait.MAX_STANCE_SLIDE_RATE` as a line of that slope; for
 the scuff pair: each foot's running scuff against its running swing, with `gait.MAX_SCUFF_SHARE`
 as the line. A foot whose curve ends above its line is over the limit.
@@ -20,32 +20,40 @@ from pathlib import Path
 
 import numpy as np
 
-# (title, parameters, which limit the right panel holds it to). The stance-slide pair is README
-# walkers 3 and 4 (tests/data/walkers.json); the scuff pair was picked from the 10-seed study's
-# runs (docs/results.md): the stepping sets (every criterion but the scuff share met) whose
-# larger scuff share lies nearest below and nearest above the limit.
+# (title, parameters, which limit the right panel holds it to), picked from the 10-seed study's
+# runs (`python experiments/make_docs.py soles` prints the candidates): the stance-slide pair is
+# the walking set nearest below the limit and the stepping set nearest above it, both from BO's
+# seed-7 run; the scuff pair is the walking set with the largest scuff share (BO, seed 0), and,
+# since no set of the study fails the scuff limit alone, the tests' SCUFFER
+# (tests/walk/test_stance.py), which steps but drags, and slides too.
 SETS = [
     (
-        "README walker 3: stance soles within the creep bound (walking)",
-        "walker:3",
+        "BO seed 7 #786: stance slide 0.767 mm/s, just inside",
+        "0.4583048734068871,0.1353332006931305,0.15804881140589716,1.0,0.01,0.01,0.0,"
+        "0.31905195116996765,-0.2415218949317932,0.3951210081577301",
         "stance",
     ),
     (
-        "README walker 4: its right stance sole just over it (not walking)",
-        "walker:4",
+        "BO seed 7 #654: stance slide 0.771 mm/s, just outside",
+        "0.5517067807912827,0.172916529327631,0.08768082186579704,0.9083119678497314,"
+        "0.100947570130229,0.2127219742536545,0.0,0.30488482117652893,-0.24603405594825745,"
+        "0.15272226929664612",
         "stance",
     ),
-    ("SCUFF_INSIDE", None, "scuff"),
-    ("SCUFF_OUTSIDE", None, "scuff"),
+    (
+        "BO seed 0 #1064: scuff share 31 %, the most of any walking set",
+        "0.5307633310556412,0.01,0.23281819328665734,0.6379652547836304,0.01,0.01,0.0,"
+        "0.35940900444984436,-0.2319006621837616,1.0",
+        "scuff",
+    ),
+    (
+        "SCUFFER: drags its feet through over half of each swing",
+        "0.7029310983508795,0.325209184499104,0.5932714642493879,0.421485912413522,"
+        "0.0896378996379228,0.0733057883421412,-0.051948033790622294,0.4342974995245307,"
+        "-0.2709716358193559,0.2402191191679729",
+        "scuff",
+    ),
 ]
-
-
-def _walker(i: int) -> str:
-    """README walker i (1-based) as a parameter string."""
-    import json
-
-    rows = json.loads(Path("tests/data/walkers.json").read_text())["walkers"]
-    return ",".join(repr(v) for v in rows[i - 1]["params"])
 
 
 def force_plate(s: dict, dt: float = 0.01) -> str:
@@ -88,21 +96,20 @@ def main() -> int:
         len(SETS), 2, figsize=(11, 2.6 * len(SETS)), gridspec_kw={"width_ratios": [2.2, 1]}
     )
     for row, (title, text, limit) in zip(axes, SETS, strict=True):
-        if text.startswith("walker:"):
-            text = _walker(int(text.split(":")[1]))
         x = np.array([float(v) for v in text.split(",")])
         tr = ev.trace(x)
         ref, s = stance.replay(ev.model, tr.targets, ev.cfg, series=True)
         r = tr.result
         down = s["low"][..., 2] <= gait.LIFT_HEIGHT  # (T, 2)
         top, right = row
+        centre = gait.sole_corners(ev.model, tr.qpos)[1:].mean(axis=2)  # (T, 2, 3), per sample
         for k, (foot, colour) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
-            xy = s["low"][:, k, :2]
-            top.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.5, label=f"{foot} sole")
+            xy = centre[:, k, :2]
+            top.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.5, label=f"{foot} sole centre")
             st = s["stance"][:, k]
             top.scatter(xy[st, 0], xy[st, 1], s=6, color=colour, label=f"{foot}: in stance")
             sc = down[:, k] & ~st
-            top.scatter(xy[sc, 0], xy[sc, 1], s=8, marker="x", lw=0.6, color="k" if k else "0.4")
+            top.scatter(xy[sc, 0], xy[sc, 1], s=10, marker="x", lw=0.6, color="k", zorder=3)
             if limit == "stance":
                 t, v = s["stance_time"][:, k], s["stance_slide"][:, k] * 1e3
                 right.plot(t, v, color=colour, label=f"{foot}: {v[-1] / t[-1]:.2f} mm/s")
@@ -129,7 +136,7 @@ def main() -> int:
         top.grid(alpha=0.3)
         right.legend(fontsize=7, loc="upper left")
         right.grid(alpha=0.3)
-        assert ref.stance_slide == s["stance_slide"][-1].tolist()
+        assert ref.stance_slide == tuple(s["stance_slide"][-1].tolist())
         print(f"{title}: {force_plate(s, ev.cfg.control_dt)}")
     axes[0, 0].legend(fontsize=6, loc="lower right", ncol=2)
     fig.tight_layout()

@@ -212,7 +212,12 @@ def _leaders(algos: list[str], budget: int, by: dict, per_run: dict) -> tuple[st
                 med[algo] = float(np.nanmedian(v)) if np.isfinite(v).any() else np.nan
         best = max(algos, key=lambda a: -np.inf if np.isnan(med[a]) else med[a])
         lead[key] = {"best": best, "medians": med}
-        most.append(f"Most {head}: **{best}** (median {med[best]:.0f}).")
+        top = [a for a in algos if med[a] == med[best]]
+        if not med[best] > 0:
+            most.append(f"Most {head}: none (every median is 0).")
+        else:
+            names = ", ".join(f"**{a}**" for a in top)
+            most.append(f"Most {head}: {names} (median {med[best]:.0f}).")
     return "\n\n" + " ".join(most), lead
 
 
