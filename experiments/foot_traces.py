@@ -143,6 +143,14 @@ def main() -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
     print(f"wrote {args.out}")
+    # the README walkers 3 and 4, on the force plate only (tests/data/walkers.json)
+    import json
+
+    walkers = json.loads(Path("tests/data/walkers.json").read_text())["walkers"]
+    for i in (3, 4):
+        tr = ev.trace(np.array(walkers[i - 1]["params"]))
+        _, s = stance.replay(ev.model, tr.targets, ev.cfg, series=True)
+        print(f"README walker {i}: {force_plate(s, ev.cfg.control_dt)}")
     return 0
 
 
