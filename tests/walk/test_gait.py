@@ -52,3 +52,24 @@ def test_standing_still_is_not_walking(native):
     assert not tr.result["fell"]
     assert abs(tr.result["dx"]) < 0.02
     assert not st.walking and st.lifts == (0, 0)
+
+
+def test_each_foot_is_held_to_the_limits_on_the_soles():
+    """is_walking holds both feet to the stance-slide and scuff limits, and NaN (nothing measured
+    by load, a foot never in stance) never walks."""
+    ok = dict(lifts=np.array([5, 5]), alternation=np.array(1.0), both_air=np.array(0.0),
+              air_share=np.array([0.9, 0.9]))  # fmt: skip
+    rate, share = gait.MAX_STANCE_SLIDE_RATE, gait.MAX_SCUFF_SHARE
+    assert gait.is_walking(
+        **ok, stance_rate=np.array([rate, rate]), scuff_share=np.array([share, share])
+    )
+    for bad_rate, bad_share in (
+        ([0.0, rate * 1.01], [0.1, 0.1]),
+        ([0.0, 0.0], [0.1, share + 0.01]),
+        ([np.nan, 0.0], [0.1, 0.1]),
+        ([0.0, 0.0], [0.1, np.nan]),
+    ):
+        verdict = gait.is_walking(
+            **ok, stance_rate=np.array(bad_rate), scuff_share=np.array(bad_share)
+        )
+        assert not verdict, (bad_rate, bad_share)
