@@ -217,7 +217,7 @@ def _leaders(algos: list[str], budget: int, by: dict, per_run: dict) -> tuple[st
             most.append(f"Most {head}: none (every median is 0).")
         else:
             names = ", ".join(f"**{a}**" for a in top)
-            most.append(f"Most {head}: {names} (median {med[best]:.0f}).")
+            most.append(f"Most {head}: {names} (median {med[best]:g}).")
     return "\n\n" + " ".join(most), lead
 
 
