@@ -89,7 +89,7 @@ def main() -> int:
 
     from mjxcpg.evaluator import Evaluator
     from mjxcpg.study import stance
-    from mjxcpg.walk import gait
+    from mjxcpg.walk import analysis, gait
 
     ev = Evaluator(backend="native")
     fig, axes = plt.subplots(
@@ -102,7 +102,7 @@ def main() -> int:
         r = tr.result
         down = s["low"][..., 2] <= gait.LIFT_HEIGHT  # (T, 2)
         top, right = row
-        centre = gait.sole_corners(ev.model, tr.qpos)[1:].mean(axis=2)  # (T, 2, 3), per sample
+        centre = analysis.sole_corners(ev.model, tr.qpos)[1:].mean(axis=2)  # (T, 2, 3), per sample
         for k, (foot, colour) in enumerate((("left", "tab:blue"), ("right", "tab:red"))):
             xy = centre[:, k, :2]
             top.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.5, label=f"{foot} sole centre")

@@ -42,7 +42,7 @@ import numpy as np
 
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.study import compare
-from mjxcpg.walk import cpg, gait
+from mjxcpg.walk import analysis, cpg
 from mjxcpg.walk.rollout import WalkConfig
 
 ev = Evaluator(backend="native", cfg=WalkConfig(horizon=HORIZON))
@@ -73,7 +73,7 @@ best_run = max(runs, key=lambda h: h.reward.max())
 x_best = best_run["params"][np.argmax(best_run.reward)]
 trace = ev.trace(x_best)
 print(trace.result)
-print(gait.analyse(ev.model, trace.qpos, loads=trace.result))
+print(analysis.analyse(ev.model, trace.qpos, loads=trace.result))
 
 # %%
 from mjxcpg.media.plots import plot_walk

@@ -19,7 +19,7 @@ def run(fresh: bool) -> None:
     text, data = comparison_text(out, "experiments/report.toml", wall)
     splice("compare", text)
     save("compare", data)
-    readme_headline(headline_text(out, "experiments/report.toml"))
+    readme_headline(headline_text(out, "experiments/report.toml", data["leaderboard"]))
 
 
 def readme_headline(text: str) -> None:

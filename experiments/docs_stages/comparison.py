@@ -110,19 +110,21 @@ def _per_run(extras: list[dict]) -> dict[str, dict[str, list[float]]]:
     return per_run
 
 
+def _iqr_cell(values) -> str:
+    """Median [25th, 75th percentile] of the finite values, or "–" where there are none."""
+    v = np.array(values, float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return "–"
+    q25, med, q75 = np.percentile(v, [25, 50, 75])
+    return f"{med:.0f} [{q25:.0f}, {q75:.0f}]"
+
+
 def _extras_table(algos: list[str], per_run: dict) -> str:
     """The per-run measures (median [quartiles]) per algorithm, and the transfers per seed."""
     erows = []
     for algo in algos:
-        cells = []
-        for key, _ in SHOWN_EXTRAS:
-            v = np.array(per_run.get(algo, {}).get(key, []), float)
-            v = v[np.isfinite(v)]
-            if len(v) == 0:
-                cells.append("–")
-                continue
-            q25, med, q75 = np.percentile(v, [25, 50, 75])
-            cells.append(f"{med:.0f} [{q25:.0f}, {q75:.0f}]")
+        cells = [_iqr_cell(per_run.get(algo, {}).get(key, [])) for key, _ in SHOWN_EXTRAS]
         per_seed = " ".join(f"{v:.0f}" for v in per_run.get(algo, {}).get("transfers", []))
         erows.append([algo, *cells, per_seed])
     return table(["algorithm", *(h for _, h in SHOWN_EXTRAS), "transfer, per seed"], erows)
@@ -222,16 +224,17 @@ def _leaders(algos: list[str], budget: int, by: dict, per_run: dict) -> tuple[st
 
 
 def _leaderboard(out: Path) -> str:
-    """The comparison's leaderboard (what `mjxcpg show` prints and writes to leaderboard.csv)."""
+    """The comparison's leaderboard as Markdown (what `mjxcpg show` prints and writes to
+    leaderboard.csv)."""
     from mjxcpg.study.compare import leaderboard_table, show
 
     shown = show(out)
     return leaderboard_table(shown.board, shown.cfg).markdown()
 
 
-def headline_text(out: Path, config: str) -> str:
+def headline_text(out: Path, config: str, leaderboard: str) -> str:
     """The README's headline: each algorithm's counts and per-run measures at the budget
-    (median [quartiles] over seeds), then the leaderboard."""
+    (median [quartiles] over seeds), then `leaderboard` (comparison_text's data["leaderboard"])."""
     got = _read(out, config)
     cfg, by = got["cfg"], got["by"]
     per_run = _per_run(got["extras"])
@@ -240,14 +243,11 @@ def headline_text(out: Path, config: str) -> str:
         if (algo, cfg["budget"], "0.07") not in by:
             continue
         cells = [cell(by[(algo, cfg["budget"], k)]) for k, _ in SHOWN_LINES]
-        for key in ("distinct_walking", "transfers"):
-            v = np.array(per_run.get(algo, {}).get(key, []), float)
-            v = v[np.isfinite(v)]
-            q25, med, q75 = np.percentile(v, [25, 50, 75]) if len(v) else (np.nan,) * 3
-            cells.append(f"{med:.0f} [{q25:.0f}, {q75:.0f}]" if len(v) else "–")
+        cells += [_iqr_cell(per_run.get(algo, {}).get(k, [])) for k in ("distinct_walking",
+                                                                         "transfers")]  # fmt: skip
         rows.append([algo, *cells])
     head = ["algorithm", *(h for _, h in SHOWN_LINES), "distinct walking gaits", "transfer"]
-    return table(head, rows) + "\n\n" + _leaderboard(out)
+    return table(head, rows) + "\n\n" + leaderboard
 
 
 def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[str, dict]:
@@ -270,8 +270,9 @@ def comparison_text(out: Path, config: str, shard_wall: list[float]) -> tuple[st
     text += _claims(algos, tests)
     most, lead = _leaders(algos, cfg["budget"], by, per_run)
     text += most
-    text += "\n\n" + _leaderboard(out)
+    board = _leaderboard(out)
+    text += "\n\n" + board
     data = {"config": cfg, "rows": got["rows"], "tests": tests, "extras": extras,
             "shard_wall_s": shard_wall, "lead": lead, "transfer_walks": walks,
-            "transfer_seconds": secs}  # fmt: skip
+            "transfer_seconds": secs, "leaderboard": board}  # fmt: skip
     return text, data

@@ -23,27 +23,23 @@ def _pair(a: dict, name: str) -> np.ndarray:
     return np.stack([a[name + "_l"], a[name + "_r"]], axis=-1).astype(float)
 
 
-def _ratio(num, den):
-    ok = den > 0
-    return np.where(ok, num / np.where(ok, den, 1.0), np.nan)
-
-
 def measures(a: dict) -> dict:
     """Per evaluation of one run: the criteria of `gait.is_walking`, each limit's verdict."""
     from mjxcpg.walk import gait
+    from mjxcpg.walk.rollout import WalkConfig
 
     lifts = _pair(a, "lifts")
-    air, stance = _pair(a, "air_dx"), _pair(a, "stance_dx")
-    travel = air + stance
-    air_share = np.where(travel > 0, air / np.where(travel > 0, travel, 1.0), 0.0)
-    rate = _ratio(_pair(a, "stance_slide"), _pair(a, "stance_time"))
-    share = _ratio(_pair(a, "scuff"), _pair(a, "swing"))
+    air = _pair(a, "air_dx")
+    air_share = gait.air_share(air, air + _pair(a, "stance_dx"))
+    rate, share = gait.sole_ratios(*(_pair(a, f) for f in ("stance_slide", "stance_time",
+                                                           "scuff", "swing")))  # fmt: skip
     zero = np.zeros_like(rate)
     alt, both = np.asarray(a["alternation"]), np.asarray(a["both_air"])
     steps = gait.is_walking(lifts, alt, both, air_share, zero, zero)
     walking = gait.is_walking(lifts, alt, both, air_share, rate, share)
     assert np.array_equal(walking, np.asarray(a["walking"], bool)), "History disagrees"
-    slip_rate = np.asarray(a["slip"]) / (np.maximum(np.asarray(a["steps"]), 1) * 0.01)
+    seconds = np.maximum(np.asarray(a["steps"]), 1) * WalkConfig().control_dt
+    slip_rate = np.asarray(a["slip"]) / seconds
     return {
         "reward": np.asarray(a["reward"]),
         "steps": steps,
@@ -67,15 +63,27 @@ def _pct(v) -> str:
 
 def run(fresh: bool) -> None:
     """Read the compare stage's runs (runs/docs/report) and write the soles block."""
+    from mjxcpg.errors import HistoryError
     from mjxcpg.search.history import History
     from mjxcpg.walk import gait
 
     cfg = tomllib.loads((ROOT / "experiments" / "report.toml").read_text())
     out = RUNS / "report"
+    histories = {}
+    for algo in cfg["algos"]:
+        for s in range(cfg["seeds"]):
+            try:
+                h = History.load(run_dir(out, algo, s))
+            except HistoryError as err:
+                raise SystemExit(f"soles reads the compare stage's runs: {err}") from None
+            if h.n < cfg["budget"]:
+                raise SystemExit(f"{h.path} holds {h.n} of {cfg['budget']} evaluations: "
+                                 "finish the compare stage first")  # fmt: skip
+            histories[algo, s] = h
     strict = 2 / np.pi * np.arcsin(gait.LIFT_HEIGHT / NAO_STEP_HEIGHT)
     rows, data, pool = [], {}, []
     for algo in cfg["algos"]:
-        m = [measures(History.load(run_dir(out, algo, s)).arrays()) for s in range(cfg["seeds"])]
+        m = [measures(histories[algo, s].arrays()) for s in range(cfg["seeds"])]
         cat = {k: np.concatenate([x[k] for x in m]) for k in m[0]}
         q = cat["reward"] >= 0.07
         st = q & cat["steps"]

@@ -141,7 +141,7 @@ def _write_walk(args, ev, trace, space, view_seconds: float | None) -> None:
 def cmd_evaluate(args) -> int:
     """mjxcpg evaluate: walk one parameter set (given, or a run's best) and print its reward."""
     from mjxcpg.search.objective import search_space
-    from mjxcpg.walk import gait
+    from mjxcpg.walk import analysis
 
     if args.best is not None:
         if args.open is not None:
@@ -159,7 +159,7 @@ def cmd_evaluate(args) -> int:
     ev = evaluator(args, space)
     trace = ev.trace(x)
     res = dict(trace.result)
-    res["gait"] = gait.analyse(ev.model, trace.qpos, loads=trace.result).as_dict()
+    res["gait"] = analysis.analyse(ev.model, trace.qpos, loads=trace.result).as_dict()
     res["params"] = dict(zip(space.names, map(float, x), strict=True))
     _print_walk(res, args.json)
     _write_walk(args, ev, trace, space, view_seconds)

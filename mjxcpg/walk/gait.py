@@ -20,10 +20,8 @@ floor, whether or not it carries weight. It is recorded and decides nothing.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 from flax import struct
 
@@ -41,9 +39,9 @@ MIN_AIR_TRAVEL = 0.5  # a walking foot moves forward mostly while lifted; a shuf
 # (the walked model's total mass times g).
 STANCE_LOAD = 0.2
 # A planted sole does not slide. What this model's soft contact lets a loaded sole creep while its
-# friction holds (inside the cone) is its creep bound, 0.77 mm/s (docs/walking.md, "Contacts"): a
-# stance sole whose material point under the centre of pressure moves faster than that, per second
-# in stance, slides. The limit is that bound: each foot's stance slide per second of stance (m/s).
+# friction holds (inside the cone) is its creep bound (docs/walking.md, "Contacts"): a stance sole
+# whose material point under the centre of pressure moves faster than that, per second in stance,
+# slides. The limit is that bound: each foot's stance slide per second of stance (m/s).
 MAX_STANCE_SLIDE_RATE = 0.00077
 # Of each foot's swing (its sole's travel while out of stance), the share made dragging along the
 # floor (scuff: within LIFT_HEIGHT of it, light) may be at most this: the swing is mostly in the
@@ -69,10 +67,10 @@ def definition() -> dict:
 # ---------------------------------------------------------------------------------------------
 # The gait, measured inside every walk. One definition, written once for NumPy and JAX (`xp`):
 # the native backend folds `update` over its batch between control steps, the MJX rollout folds
-# it inside its scan, and `analyse` folds it over a trajectory's samples. Each sample is the
-# sole boxes' pose once per control step; the backends read the pose MuJoCo computed in the
-# control step's last physics step (2 ms before its end: no extra kinematics in the hot loop),
-# `analyse` the exact pose after it, so the two agree to that 2 ms shift of the samples.
+# it inside its scan, and `analysis.analyse` folds it over a trajectory's samples. Each sample
+# is the sole boxes' pose once per control step; the backends read the pose MuJoCo computed in
+# the control step's last physics step (2 ms before its end: no extra kinematics in the hot
+# loop), `analysis.analyse` the exact pose after it, so the two agree to that 2 ms shift.
 
 
 @struct.dataclass
@@ -200,7 +198,7 @@ def update(g: GaitAccum, corners, xp=np, load: SoleLoad | None = None) -> GaitAc
     run = xp.where(air, g.run + 1, 0)
     new = run == MIN_LIFT_STEPS  # a lift counts once it has lasted MIN_LIFT_STEPS
     last, switches = g.last, g.switches
-    for k in (0, 1):  # the left foot first, as `analyse` orders lifts starting together
+    for k in (0, 1):  # the left foot first, as `analysis.analyse` orders lifts starting together
         switches = switches + (new[..., k] & (last >= 0) & (last != k)).astype(xp.int32)
         last = xp.where(new[..., k], k, last)
     loaded = _loaded(g, load, down, slide, xp)
@@ -308,17 +306,29 @@ def _ratio(num, den, xp):
     return xp.where(ok, num / xp.where(ok, den, 1.0), xp.nan)
 
 
+def air_share(air_travel, travel, xp=np):
+    """Each foot's share of its forward travel made in the air (..., 2); 0 where it did not
+    travel forward. Recorded walks give it as air_dx / (air_dx + stance_dx)."""
+    return xp.where(travel > 0, air_travel / xp.where(travel > 0, travel, 1.0), 0.0)
+
+
+def sole_ratios(stance_slide, stance_time, scuff, swing, xp=np):
+    """What the limits on the soles read, per foot (..., 2): the stance slide per second in
+    stance (m/s) and the scuff's share of the swing; NaN where undefined (nothing measured by
+    load, a foot never in stance or never swinging)."""
+    return _ratio(stance_slide, stance_time, xp), _ratio(scuff, swing, xp)
+
+
 def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
     """The GAIT_FIELDS of walks that took `steps` control steps of `dt` seconds."""
     n = xp.maximum(steps, 1)
     total = g.lifts.sum(axis=-1)
     alternation = g.switches / xp.maximum(total - 1, 1)
     both = g.both_air / n
-    share = xp.where(g.travel > 0, g.air_travel / xp.where(g.travel > 0, g.travel, 1.0), 0.0)
+    share = air_share(g.air_travel, g.travel, xp)
     slip = g.slip.max(axis=-1)
     stance_time = g.stance_steps * dt + xp.where(xp.isnan(g.stance_slide), xp.nan, 0.0)
-    stance_rate = _ratio(g.stance_slide, stance_time, xp)  # (..., 2) m/s
-    scuff_share = _ratio(g.scuff, g.swing, xp)  # (..., 2)
+    stance_rate, scuff_share = sole_ratios(g.stance_slide, stance_time, g.scuff, g.swing, xp)
     walking = is_walking(g.lifts, alternation, both, share, stance_rate, scuff_share, xp)
     stance = g.travel - g.air_travel
     return {
@@ -355,84 +365,6 @@ def summary(g: GaitAccum, steps, dt: float, xp=np) -> dict:
 def _larger(v, xp):
     """The larger of the two feet's v (..., 2); NaN if either is NaN."""
     return xp.where(xp.isnan(v).any(axis=-1), xp.nan, xp.nan_to_num(v).max(axis=-1))
-
-
-def sole_corners(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
-    """World positions of the 4 bottom corners of each sole: (T, 2 feet, 4, 3)."""
-    data = mujoco.MjData(model)
-    geoms = [model.geom(C.LEFT_SOLE_GEOM).id, model.geom(C.RIGHT_SOLE_GEOM).id]
-    half = model.geom_size[geoms]
-    out = np.zeros((len(qpos), 2, 4, 3))
-    for t, q in enumerate(qpos):
-        data.qpos[:] = q
-        mujoco.mj_kinematics(model, data)
-        out[t] = sole_corners_from_pose(data.geom_xpos[geoms], data.geom_xmat[geoms], half)
-    return out
-
-
-@dataclass(frozen=True)
-class GaitStats:
-    """Stepping statistics of one walk."""
-
-    lifts: tuple[int, int]  # lifts of the left and right foot
-    alternation: float  # fraction of consecutive lifts (by start time) made by the other foot
-    both_air: float  # fraction of control steps with both feet up
-    air_travel: tuple[float, float]  # share of each foot's forward travel made in the air
-    slip: tuple[float, float]  # m each sole's lowest point slid along the floor while down
-    max_clearance: tuple[float, float]  # m, highest lowest-corner of each sole
-    walking: bool  # stepping without sliding (see `analyse`)
-    air_time: tuple[float, float] = (0.0, 0.0)  # s each foot was up
-    air_dx: tuple[float, float] = (0.0, 0.0)  # m of forward travel made in the air
-    stance_dx: tuple[float, float] = (0.0, 0.0)  # m of it made with the sole down
-
-    def as_dict(self) -> dict:
-        """Plain types, for JSON."""
-        return asdict(self)
-
-
-def analyse(
-    model: mujoco.MjModel, qpos: np.ndarray, dt: float = 0.01, loads: dict | None = None
-) -> GaitStats:
-    """Gait statistics of a qpos trajectory (T, nq) at the control rate `dt`, its first row the
-    start: the same `update` the walks fold, over the exact sole poses of each row.
-
-    A trajectory of poses carries no contact forces: the load measures come from the walk's own
-    record, `loads` (a walk's result or History row: stance_slide_l/_r, stance_time_l/_r,
-    scuff_l/_r, swing_l/_r); without them the walk is not judged walking.
-
-    Walking means: each foot lifts at least MIN_LIFTS times, the lifts alternate between the feet
-    (MIN_ALTERNATION), both feet are rarely up together (MAX_BOTH_AIR: not hopping), each foot
-    makes most of its forward travel in the air (MIN_AIR_TRAVEL: not shuffling), its stance sole
-    slides no faster than the contact's creep (MAX_STANCE_SLIDE_RATE), and its swing drags along
-    the floor for at most MAX_SCUFF_SHARE of its travel.
-    """
-    corners = sole_corners(model, qpos)
-    g = start(corners[0])
-    for c in corners[1:]:
-        g = update(g, c)
-    if loads is not None:
-        pair = lambda f: np.array([loads[f + "_l"], loads[f + "_r"]], float)  # noqa: E731
-        g = g.replace(
-            stance_slide=pair("stance_slide"),
-            scuff=pair("scuff"),
-            swing=pair("swing"),
-            stance_steps=np.round(np.nan_to_num(pair("stance_time")) / dt).astype(np.int32),
-        )
-    s = summary(g, len(qpos) - 1, dt)
-    heights = corners[..., 2].min(axis=2)  # (T, 2)
-    share = np.where(g.travel > 0, g.air_travel / np.where(g.travel > 0, g.travel, 1.0), 0.0)
-    return GaitStats(
-        lifts=(int(s["lifts_l"]), int(s["lifts_r"])),
-        alternation=float(s["alternation"]),
-        both_air=float(s["both_air"]),
-        air_travel=(float(share[0]), float(share[1])),
-        slip=(float(s["slip_l"]), float(s["slip_r"])),
-        max_clearance=(float(heights[:, 0].max()), float(heights[:, 1].max())),
-        walking=bool(s["walking"]),
-        air_time=(float(s["air_time_l"]), float(s["air_time_r"])),
-        air_dx=(float(s["air_dx_l"]), float(s["air_dx_r"])),
-        stance_dx=(float(s["stance_dx_l"]), float(s["stance_dx_r"])),
-    )
 
 
 def fold(g: GaitAccum, xpos, xmat, took, half, slots=None, weight=None) -> GaitAccum:

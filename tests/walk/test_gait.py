@@ -5,7 +5,7 @@ import pytest
 
 from mjxcpg.evaluator import Evaluator
 from mjxcpg.model import constants as C
-from mjxcpg.walk import gait
+from mjxcpg.walk import analysis, gait
 
 # The sets below were found on the first NAO model (kept as nao_v1.xml); what is tested is the
 # classifier on their trajectories, so they walk on that model, whatever the current one does.
@@ -24,7 +24,7 @@ def native(space):
 
 def _stats(ev, x):
     tr = ev.trace(np.array(x))
-    return tr, gait.analyse(ev.model, tr.qpos, loads=tr.result)
+    return tr, analysis.analyse(ev.model, tr.qpos, loads=tr.result)
 
 
 def test_walker_steps_but_its_creeping_soles_slide_past_the_limit(native, monkeypatch):
@@ -36,8 +36,8 @@ def test_walker_steps_but_its_creeping_soles_slide_past_the_limit(native, monkey
     assert min(st.lifts) >= gait.MIN_LIFTS and st.alternation >= gait.MIN_ALTERNATION
     assert tr.result["stance_slide_rate"] > 10 * gait.MAX_STANCE_SLIDE_RATE and not st.walking
     monkeypatch.setattr(gait, "MAX_STANCE_SLIDE_RATE", np.inf)
-    assert gait.analyse(native.model, tr.qpos, loads=tr.result).walking
-    assert not gait.analyse(native.model, tr.qpos).walking  # no load measures: not judged
+    assert analysis.analyse(native.model, tr.qpos, loads=tr.result).walking
+    assert not analysis.analyse(native.model, tr.qpos).walking  # no load measures: not judged
 
 
 def test_shuffler_is_not_walking(native):

@@ -7,7 +7,7 @@ from mjxcpg.evaluator import Evaluator
 from mjxcpg.model import constants as C
 from mjxcpg.model.robot import load_model
 from mjxcpg.search import counts as metrics
-from mjxcpg.walk import gait
+from mjxcpg.walk import analysis, gait
 from tests.data import readme_walkers
 
 WALKERS = readme_walkers()
@@ -28,7 +28,7 @@ def test_in_walk_gait_matches_analyse_of_the_trace(native, walked):
     within one, slip within 1 cm, the same walking verdict."""
     for i, x in enumerate(WALKERS):
         tr = native.trace(x)
-        st = gait.analyse(native.model, tr.qpos, loads=tr.result)
+        st = analysis.analyse(native.model, tr.qpos, loads=tr.result)
         assert abs(int(walked.lifts_l[i]) - st.lifts[0]) <= 1
         assert abs(int(walked.lifts_r[i]) - st.lifts[1]) <= 1
         np.testing.assert_allclose([walked.slip_l[i], walked.slip_r[i]], st.slip, atol=0.01)
