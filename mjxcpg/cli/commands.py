@@ -241,6 +241,10 @@ def _compare_config(args) -> CompareConfig:
 def cmd_compare(args) -> int:
     """mjxcpg compare: the report's comparison, algorithms x seeds."""
     shard = Shard.parse(args.shard) if args.shard is not None else Shard()
+    if args.only is not None:
+        shard = Shard(shard.k, shard.n, args.only)
+        if not shard.only:
+            raise UsageError(f"--only must name at least one algorithm, got {args.only!r}")
     cfg = _compare_config(args)
     try:  # run_compare's pre-flight refuses bad input before any model loads
         shown = run_compare(cfg, args.out, resume=args.resume, shard=shard)
@@ -270,6 +274,22 @@ def cmd_show(args) -> int:
     """mjxcpg show: reprint a comparison's tables (merging shards)."""
     _say_rung(args.walking)
     _print_shown(show(args.dir, skip_damaged=args.skip_damaged, out=args.out, walking=args.walking))
+    return EXIT_OK
+
+
+def cmd_compact(args) -> int:
+    """mjxcpg compact: the compact records of a comparison's finished runs."""
+    from mjxcpg.study.compare.records import compact
+
+    if args.dir.resolve() == args.out.resolve():
+        raise UsageError(f"--out {args.out} is the comparison itself; name another directory")
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} is a file, not a directory")
+    t = compact(args.dir, args.out)
+    say(
+        f"{args.out}: {t['written']} records written ({t['bytes'] / 1024:.0f} KiB), "
+        f"{t['kept']} kept, {t['unfinished']} runs unfinished (left out)"
+    )
     return EXIT_OK
 
 

@@ -287,6 +287,12 @@ def _add_compare(sub, algos: str) -> None:
         help="run only shard K of N of the (algorithm, seed) runs (an array job's task); "
         "`mjxcpg show` merges the shards",
     )
+    c.add_argument(
+        "--only",
+        default=None,
+        help="make only these algorithms' runs now, comma-separated (of the comparison's); the "
+        "others stay to run, and `mjxcpg show` names them",
+    )
     c.set_defaults(func=commands.cmd_compare)
 
 
@@ -322,6 +328,23 @@ def _add_show(sub) -> None:
     w.add_argument("--skip-damaged", action="store_true", help=SKIP_DAMAGED_HELP)
     _walking_option(w)
     w.set_defaults(func=commands.cmd_show)
+
+
+def _add_compact(sub) -> None:
+    """mjxcpg compact."""
+    c = sub.add_parser(
+        "compact",
+        help="write the compact records of a comparison's finished runs (what show needs, "
+        "about 1 % of a run), in its layout, to keep or commit",
+    )
+    c.add_argument("dir", type=Path, help="the comparison directory")
+    c.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the records directory: new, or holding records of the same comparison (kept)",
+    )
+    c.set_defaults(func=commands.cmd_compact)
 
 
 def _add_search(sub, algos: str) -> None:
@@ -449,6 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep(sub)
     _add_compare(sub, algos)
     _add_show(sub)
+    _add_compact(sub)
     _add_search(sub, algos)
     _add_robustness(sub)
     _add_bench(sub)

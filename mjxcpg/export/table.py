@@ -120,7 +120,13 @@ def load_runs(path: str | os.PathLike) -> list:
     least one evaluation, in the comparison's order (problem by problem in a suite, algorithm
     by algorithm, seed by seed)."""
     from mjxcpg.search.history import META_FILE, History
-    from mjxcpg.study.compare.config import CONFIG_FILE, load_config, problem_dir, run_dir
+    from mjxcpg.study.compare.config import (
+        CONFIG_FILE,
+        all_runs,
+        load_config,
+        problem_dir,
+        run_dir,
+    )
 
     path = Path(path)
     if (path / META_FILE).exists():
@@ -130,8 +136,7 @@ def load_runs(path: str | os.PathLike) -> list:
         runs = [
             History.load(p)
             for problem in cfg.problems
-            for algo in cfg.algos
-            for seed in range(cfg.seeds)
+            for algo, seed in sorted(all_runs(cfg.of_problem(problem)), key=_by_algo(cfg))
             if (p := run_dir(problem_dir(path, cfg, problem), algo, seed)).exists()
         ]
     else:
@@ -206,3 +211,8 @@ def write(cols: dict[str, np.ndarray], out: str | os.PathLike) -> Path:
         for i in range(n):
             w.writerow([c[i] for c in columns])
     return out
+
+
+def _by_algo(cfg):
+    """The sort key of (algorithm, seed) runs: algorithm by algorithm, then seed by seed."""
+    return lambda run: (cfg.algos.index(run[0]), run[1])

@@ -130,9 +130,8 @@ def page(
     else:
         title = f"mjxcpg comparison: {', '.join(cfg.algos)}"
         sub = (
-            f"problem {', '.join(cfg.problems)}; {cfg.seeds} seed{'s' if cfg.seeds != 1 else ''} "
-            f"per algorithm, {cfg.budget} evaluations per run, horizon {cfg.horizon} steps, "
-            f"objective {cfg.objective}"
+            f"problem {', '.join(cfg.problems)}; {cfg.seeds_text()}, {cfg.budget} evaluations "
+            f"per run, horizon {cfg.horizon} steps, objective {cfg.objective}"
         )
     model = recorded_model(src)
     if model:
@@ -246,9 +245,8 @@ def suite_page(shown, profile_png: bytes | None, cpu: str, seconds: float | None
     cfg = shown.cfg
     title = f"mjxcpg comparison over problems: {', '.join(cfg.problems)}"
     sub = (
-        f"{', '.join(cfg.algos)}; {cfg.seeds} seed{'s' if cfg.seeds != 1 else ''} per algorithm "
-        f"and problem, {cfg.budget} evaluations per run, horizon {cfg.horizon} steps, objective "
-        f"{cfg.objective}; made on {cpu}"
+        f"{', '.join(cfg.algos)}; {cfg.seeds_text()} on each problem, {cfg.budget} evaluations "
+        f"per run, horizon {cfg.horizon} steps, objective {cfg.objective}; made on {cpu}"
     )
     agg = aggregate_table(shown.aggregate, cfg)
     notes = [f"Left out, damaged: {d}" for d in shown.damaged]

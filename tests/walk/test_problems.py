@@ -97,6 +97,27 @@ def test_aggregate_ranks_and_profiles_over_problems():
     assert [r["algorithm"] for r in aggregate(rows, cfg)] == ["bo", "cmaes", "random"]
 
 
+def test_the_aggregate_ranks_only_the_algorithms_compared_on_every_problem():
+    """An algorithm on one problem only (algos_on) gets no rank: it would shift the others'."""
+    cfg = CompareConfig(
+        algos=("random", "bo", "turbo"),
+        problems=("report", "reset"),
+        algos_on={"reset": ["random", "bo"]},
+    )
+    assert cfg.suite_algos == ("random", "bo")
+    boards = {
+        "report": _board({"random": 1.0, "bo": 4.0, "turbo": 99.0}),
+        "reset": _board({"random": 3.0, "bo": 1.0}),
+    }
+    rows = problem_rows(boards, cfg)
+    rank = {(r["problem"], r["algorithm"]): r["rank"] for r in rows}
+    assert rank["report", "bo"] == 1 and rank["report", "random"] == 2
+    assert np.isnan(rank["report", "turbo"])
+    agg = {r["algorithm"]: r for r in aggregate(rows, cfg)}
+    assert set(agg) == {"random", "bo"} and agg["bo"]["mean_rank"] == 1.5
+    assert agg["bo"]["leads"] == "report" and profile(rows, "bo", [1.0]) == [0.5]
+
+
 def test_a_comparison_over_two_problems_lays_out_one_comparison_each(tmp_path):
     """`compare --problem report,reset`: a comparison per problem in its own directory, each
     run recording its problem, and the aggregate beside them; `show` rebuilds it."""

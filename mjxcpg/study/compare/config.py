@@ -36,7 +36,8 @@ class CompareConfig:
         algos: the algorithms compared (any name `algorithms.resolve` takes), or a comma-separated
             string of them.
         budget: evaluations per run.
-        seeds: independent repetitions per algorithm, seeds 0 .. seeds-1.
+        seeds: independent repetitions per algorithm, seeds 0 .. seeds-1 (unless `seeds_on`
+            gives another number).
         backend: the simulation backend (`validate.backend`).
         horizon: control steps per walk; None: the walk's default (`rollout.WalkConfig`).
         model: an MJCF file; None: the packaged NAO model.
@@ -52,6 +53,10 @@ class CompareConfig:
             them; each is crossed with the algorithms and seeds. One problem: the runs lie in
             the directory itself (`run_dir`); several: a suite, one comparison per problem in
             `<out>/<problem>/` (`problem_dir`) and the aggregate over them in `<out>`.
+        seeds_on: per problem, per algorithm, its number of seeds there instead of `seeds` (a
+            study's power allocation: 30 seeds where the confirmatory tests need them).
+        algos_on: per problem, the algorithms compared on it instead of all of `algos` (a
+            subset of them; they keep `algos`' order).
 
     Raises:
         UsageError: an unknown or repeated algorithm or problem, a bad number, objective,
@@ -72,6 +77,8 @@ class CompareConfig:
     options: dict[str, dict] = field(default_factory=dict)  # per-algorithm options
     open: tuple[str, ...] = ()  # controller constants searched too (kf, k, phase)
     problems: tuple[str, ...] = ("report",)  # the problems (walk.problems); several: a suite
+    seeds_on: dict[str, dict[str, int]] = field(default_factory=dict)  # problem -> algo -> seeds
+    algos_on: dict[str, tuple[str, ...]] = field(default_factory=dict)  # problem -> its algos
 
     def __post_init__(self):
         from mjxcpg.search.objective import check_objective, check_problem, default_walk
@@ -117,6 +124,7 @@ class CompareConfig:
                 raise UsageError(f"a line must be a finite reward, got {x!r}")
         self.lines = tuple(float(x) for x in self.lines)
         self._check_options()
+        self._check_allocation()
 
     def _check_algos(self) -> None:
         """Normalise `algos` to a tuple of known, distinct names with distinct directories."""
@@ -150,6 +158,72 @@ class CompareConfig:
         if bad:
             raise UsageError(f"options given for algorithms not compared: {sorted(bad)}")
 
+    def _check_allocation(self) -> None:
+        """`algos_on` and `seeds_on` name problems compared, their algorithms and whole numbers."""
+        from mjxcpg.validate import positive_int
+
+        for key in ("algos_on", "seeds_on"):
+            value = getattr(self, key)
+            if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+                raise UsageError(f"{key} must map problem -> ..., got {value!r}")
+            bad = sorted(set(value) - set(self.problems))
+            if bad:
+                raise UsageError(f"{key} names problems not compared: {bad}")
+        algos_on = {}
+        for problem, names in self.algos_on.items():
+            names = _names(names, f"algos_on.{problem}", "algorithm names")
+            bad = [a for a in names if a not in self.algos]
+            if bad or not names or len(set(names)) != len(names):
+                raise UsageError(
+                    f"algos_on.{problem} must name distinct algorithms of algos, got {list(names)}"
+                )
+            algos_on[problem] = tuple(a for a in self.algos if a in names)
+        self.algos_on = algos_on
+        for problem, table in self.seeds_on.items():
+            if not isinstance(table, dict):
+                raise UsageError(f"seeds_on.{problem} must map algorithm -> seeds, got {table!r}")
+            bad = sorted(set(table) - set(self.algos_on.get(problem, self.algos)))
+            if bad:
+                raise UsageError(f"seeds_on.{problem} names algorithms not compared there: {bad}")
+            for algo, n in table.items():
+                positive_int(f"seeds_on.{problem}.{algo}", n)
+                if n - 1 > 2**32 - 1:
+                    raise UsageError(f"seeds_on.{problem}.{algo} must be at most {2**32}, got {n}")
+
+    def seeds_of(self, algo: str, problem: str | None = None) -> int:
+        """How many seeds `algo` runs on `problem` (default: the first): `seeds_on`, else
+        `seeds`."""
+        return self.seeds_on.get(problem or self.problems[0], {}).get(algo, self.seeds)
+
+    @property
+    def suite_algos(self) -> tuple[str, ...]:
+        """The algorithms compared on every problem (`algos_on`): those a suite's aggregate
+        ranks."""
+        return tuple(
+            a
+            for a in self.algos
+            if all(a in self.algos_on.get(p, self.algos) for p in self.problems)
+        )
+
+    @property
+    def most_seeds(self) -> int:
+        """The most seeds any algorithm runs on any problem."""
+        return max(
+            self.seeds_of(a, p) for p in self.problems for a in self.algos_on.get(p, self.algos)
+        )
+
+    def seeds_text(self) -> str:
+        """The seeds in words: "10 seeds per algorithm", or with `seeds_on` what differs."""
+        n = self.seeds
+        text = f"{n} seed{'s' if n != 1 else ''} per algorithm"
+        more = [
+            f"{', '.join(t)}: {k} on {p}"
+            for p in self.problems
+            for k in sorted(set(self.seeds_on.get(p, {}).values()))
+            if (t := [a for a, m in self.seeds_on[p].items() if m == k and m != n])
+        ]
+        return text + (f" ({'; '.join(more)})" if more else "")
+
     def space(self, problem: str | None = None):
         """The search space of `problem` (default: the first) with `open` searched too
         (`objective.search_space`)."""
@@ -163,8 +237,17 @@ class CompareConfig:
         return len(self.problems) > 1
 
     def of_problem(self, problem: str) -> CompareConfig:
-        """The comparison on `problem` alone: a suite's part in `problem_dir(out, problem)`."""
-        return replace(self, problems=(problem,))
+        """The comparison on `problem` alone: a suite's part in `problem_dir(out, problem)`,
+        with the algorithms (`algos_on`), their seeds (`seeds_on`) and options of that problem."""
+        algos = self.algos_on.get(problem, self.algos)
+        return replace(
+            self,
+            problems=(problem,),
+            algos=algos,
+            options={a: o for a, o in self.options.items() if a in algos},
+            algos_on={},
+            seeds_on={problem: self.seeds_on[problem]} if problem in self.seeds_on else {},
+        )
 
     @classmethod
     def from_toml(cls, path: str | Path) -> CompareConfig:
@@ -304,18 +387,26 @@ def check_same_config(cfg: CompareConfig, out: Path) -> None:
 
 @dataclass(frozen=True)
 class Shard:
-    """Shard `k` of `n` of a comparison's runs; `Shard(1, 1)` is all of them.
+    """Shard `k` of `n` of a comparison's runs, of the algorithms `only` where it names some;
+    `Shard(1, 1)` is all of them.
+
+    `only` lets a study spend its time where it chooses (the cheap algorithms' seeds first, the
+    costly ones in a later session); the comparison's settings, and so its directory, stay the
+    same, and `mjxcpg show` reports the runs still to make.
 
     Args:
         k: which shard, 1 <= k <= n.
         n: how many shards.
+        only: the algorithms whose runs to make (names of the comparison's `algos`); empty:
+            every algorithm's.
 
     Raises:
-        UsageError: `k` or `n` not an int, or not 1 <= k <= n.
+        UsageError: `k` or `n` not an int, or not 1 <= k <= n; `only` not names.
     """
 
     k: int = 1
     n: int = 1
+    only: tuple[str, ...] = ()
 
     def __post_init__(self):
         for name in ("k", "n"):
@@ -324,6 +415,16 @@ class Shard:
                 raise UsageError(f"shard {name} must be an int, got {v!r}")
         if not 1 <= self.k <= self.n:
             raise UsageError(f"shard K/N needs 1 <= K <= N, got {self.k}/{self.n}")
+        object.__setattr__(self, "only", _names(self.only, "only", "algorithm names"))
+
+    def check(self, cfg: CompareConfig) -> None:
+        """Refuse an `only` that names an algorithm `cfg` does not compare."""
+        bad = [a for a in self.only if a not in cfg.algos]
+        if bad:
+            raise UsageError(
+                f"--only names algorithms the comparison does not run: {bad}; "
+                f"it runs {', '.join(cfg.algos)}"
+            )
 
     @classmethod
     def parse(cls, text: str) -> Shard:
@@ -339,15 +440,16 @@ class Shard:
 
     @property
     def whole(self) -> bool:
-        """Whether this shard is the whole comparison (N = 1)."""
-        return self.n == 1
+        """Whether this shard is the whole comparison (N = 1, every algorithm)."""
+        return self.n == 1 and not self.only
 
     def __str__(self) -> str:
-        return f"{self.k}/{self.n}"
+        return f"{self.k}/{self.n}" + (f" of {', '.join(self.only)}" if self.only else "")
 
 
 def all_runs(cfg: CompareConfig) -> list[tuple[str, int]]:
-    """Every (algorithm, seed) run of the comparison, seed by seed, in the order they are run.
+    """Every (algorithm, seed) run of the comparison on its first problem (a suite runs each
+    problem's as `cfg.of_problem(problem)`), seed by seed, in the order they are run.
 
     Args:
         cfg: the comparison's settings.
@@ -355,11 +457,19 @@ def all_runs(cfg: CompareConfig) -> list[tuple[str, int]]:
     Returns:
         [(algorithm, seed), ...].
     """
-    return [(algo, seed) for seed in range(cfg.seeds) for algo in cfg.algos]
+    problem = cfg.problems[0]
+    algos = cfg.algos_on.get(problem, cfg.algos)
+    return [
+        (algo, seed)
+        for seed in range(cfg.most_seeds)
+        for algo in algos
+        if seed < cfg.seeds_of(algo, problem)
+    ]
 
 
 def shard_runs(cfg: CompareConfig, shard: Shard) -> list[tuple[str, int]]:
-    """The runs shard `shard` makes: (algorithm i, seed s) belongs to shard (i + s) mod N + 1.
+    """The runs shard `shard` makes: (algorithm i, seed s) belongs to shard (i + s) mod N + 1,
+    of the algorithms `shard.only` where it names some.
 
     The diagonal assignment spreads every algorithm over the shards (a shard per algorithm
     would leave the fast ones idle while BO's shard runs), and depends only on the settings,
@@ -376,6 +486,7 @@ def shard_runs(cfg: CompareConfig, shard: Shard) -> list[tuple[str, int]]:
         (algo, seed)
         for algo, seed in all_runs(cfg)
         if (cfg.algos.index(algo) + seed) % shard.n == shard.k - 1
+        and (not shard.only or algo in shard.only)
     ]
 
 

@@ -165,8 +165,9 @@ def load_rewards(
 ) -> tuple[dict[str, list[np.ndarray]], list[str]]:
     """Every run's outcome records per algorithm (seed order), from one or several directories.
 
-    A run may sit in any of the directories (shards); found in two, the two must hold the same
-    evaluations.
+    A run may sit in any of the directories (shards), as a run or as its compact record
+    (`records.RECORD_FILE`); found in two, the two must hold the same outcomes (over the
+    evaluations both hold), and the one holding more is read.
 
     Args:
         out: the comparison directory, or several (shards of one comparison).
@@ -185,17 +186,24 @@ def load_rewards(
             `skip_damaged`.
         RunError: a run found in two directories with different evaluations.
     """
+    from mjxcpg.study.compare.records import RECORD_FILE, read_record
+
     dirs = [Path(out)] if isinstance(out, str | os.PathLike) else [Path(d) for d in out]
     rewards: dict[str, list[np.ndarray]] = {}
     damaged: list[str] = []
     for algo, seed in sorted(all_runs(cfg), key=lambda r: (cfg.algos.index(r[0]), r[1])):
-        found = []
+        found = []  # (path, outcome records, extras thunk)
         for d in dirs:
             path = run_dir(d, algo, seed)
-            if not path.exists():
-                continue
             try:
-                found.append((path, _load_run(path, algo, seed)))
+                if (path / "meta.json").exists():
+                    h = _load_run(path, algo, seed)
+                    found.append(
+                        (path, run_outcomes(h, walking), _extras_of(h, cfg, path, walking))
+                    )
+                elif (path / RECORD_FILE).exists():
+                    rec, ext, _ = read_record(path, algo, seed, walking)
+                    found.append((path, rec, lambda ext=ext: ext))
             except HistoryError as err:
                 if not skip_damaged:
                     raise HistoryError(
@@ -204,19 +212,24 @@ def load_rewards(
                 damaged.append(f"{path}: {err}")
         if not found:
             continue
-        (p0, h0), *others = found
-        for p1, h1 in others:
-            if not np.array_equal(h0.reward, h1.reward) or not np.array_equal(
-                h0["params"], h1["params"]
-            ):
+        found.sort(key=lambda f: -len(f[1]))  # the longest first: a record holds `budget`
+        (p0, r0, e0), *others = found
+        for p1, r1, _ in others:
+            n = min(len(r0), len(r1), cfg.budget)
+            if not np.array_equal(r0[:n], r1[:n]):
                 raise RunError(
                     f"{algo} seed {seed} is in {p0} and {p1} with different evaluations; "
-                    "merge only shards of one comparison"
+                    "merge only shards (or records) of one comparison"
                 )
-        rewards.setdefault(algo, []).append(run_outcomes(h0, walking))
+        rewards.setdefault(algo, []).append(r0)
         if extras is not None:  # per run, in seed order as the rewards
-            extras.setdefault(algo, []).append(run_extras(h0, cfg.budget, p0, walking))
+            extras.setdefault(algo, []).append(e0())
     return rewards, damaged
+
+
+def _extras_of(history, cfg: CompareConfig, path: Path, walking: str | None):
+    """`run_extras` of a run, made only when asked for (a thunk)."""
+    return lambda: run_extras(history, cfg.budget, path, walking)
 
 
 def check_transfers(path: Path, algo: str, seed: int, budget: int, evaluator, say) -> None:

@@ -57,6 +57,7 @@ def check_compare(
     from mjxcpg.validate import new_dir
 
     shard = shard or Shard()
+    shard.check(cfg)
     if cfg.suite:
         return _check_suite(cfg, Path(out), resume, shard)
     dim = cfg.space().dim
@@ -98,9 +99,19 @@ def _check_suite(cfg: CompareConfig, out: Path, resume: bool, shard: Shard) -> d
     else:
         new_dir(out, "comparison directory")
     return {
-        p: check_compare(cfg.of_problem(p), problem_dir(out, cfg, p), resume, shard)
+        p: check_compare(cfg.of_problem(p), problem_dir(out, cfg, p), resume, on)
         for p in cfg.problems
+        if (on := _on(shard, cfg, p)) is not None
     }
+
+
+def _on(shard: Shard, cfg: CompareConfig, problem: str) -> Shard | None:
+    """`shard` on one problem of a suite: its `only` cut to the algorithms compared there;
+    None where it names none of them (the shard makes no run there)."""
+    if not shard.only:
+        return shard
+    there = tuple(a for a in shard.only if a in cfg.of_problem(problem).algos)
+    return Shard(shard.k, shard.n, there) if there else None
 
 
 def timing_file(shard: Shard) -> str:
@@ -110,9 +121,15 @@ def timing_file(shard: Shard) -> str:
         shard: the shard (the whole comparison by default).
 
     Returns:
-        "timing.json", or "timing_shard_K_of_N.json" for a shard.
+        "timing.json", or "timing_shard_K_of_N.json" for a shard (with the `only` algorithms'
+        directory names after it, "timing_shard_1_of_2_random_ga.json").
     """
-    return "timing.json" if shard.whole else f"timing_shard_{shard.k}_of_{shard.n}.json"
+    if shard.whole:
+        return "timing.json"
+    from mjxcpg.algorithms.registry import dir_name
+
+    only = "".join(f"_{dir_name(a)}" for a in shard.only)
+    return f"timing_shard_{shard.k}_of_{shard.n}{only}.json"
 
 
 def _write_config(cfg: CompareConfig, out: Path) -> None:
@@ -226,8 +243,11 @@ def _run_suite(
     with DirLock(out):
         _write_config(cfg, out)
     for problem in cfg.problems:
+        on = _on(shard, cfg, problem)
+        if on is None:
+            continue
         where = problem_dir(out, cfg, problem)
         if progress:
             print(f"problem {problem}: {where}", file=sys.stderr, flush=True)
-        run_compare(cfg.of_problem(problem), where, resume, None, progress, shard)
+        run_compare(cfg.of_problem(problem), where, resume, None, progress, on)
     return show([out])

@@ -161,9 +161,9 @@ def show(
     paths += plot_anytime(hits(rewards, cfg), wins, cfg, out)
     n_done = {a: sum(1 for r in runs if len(r) >= cfg.budget) for a, runs in rewards.items()}
     missing = [
-        f"{algo}: {cfg.seeds - n_done.get(algo, 0)} of {cfg.seeds} seeds unfinished"
+        f"{algo}: {n - n_done.get(algo, 0)} of {n} seeds unfinished"
         for algo in cfg.algos
-        if n_done.get(algo, 0) < cfg.seeds
+        if n_done.get(algo, 0) < (n := cfg.seeds_of(algo))
     ]
     return Shown(cfg, rows, tests, paths, damaged, missing, extras, board, fixed, wins, confirm)
 

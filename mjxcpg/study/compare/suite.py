@@ -6,7 +6,9 @@ one-problem comparison is (its counts.csv, leaderboard.csv, ...). Over the probl
 
 - problems.csv: per problem and algorithm, the walking sets' IQM over seeds with its interval and
   the success rate (`stats.scores`, as the leaderboard gives them), the measure below and the
-  algorithm's rank on that problem (tied measures share their average rank);
+  algorithm's rank on that problem among the suite's algorithms (those compared on every
+  problem, `CompareConfig.suite_algos`; tied measures share their average rank; NaN for an
+  algorithm compared on some problems only: a rank among 14 is not a rank among 6);
 - aggregate.csv: per algorithm, its average rank over the problems and its performance profile
   at the factors `TAUS`;
 - profile.png: the performance profiles as curves over tau.
@@ -51,16 +53,19 @@ def problem_rows(boards: dict[str, list[dict]], cfg: CompareConfig) -> list[dict
     Returns:
         Rows of problem, algorithm, seeds, walking_iqm (with _lo, _hi), walking_success (with
         _lo, _hi), measure (IQM + 1) and rank (1 best; ties share their average rank), for
-        every algorithm with finished runs on the problem.
+        every algorithm with finished runs on the problem; the rank is among the suite's
+        algorithms (`CompareConfig.suite_algos`), NaN for the others.
     """
     from scipy.stats import rankdata
 
-    rows = []
+    rows, common = [], set(cfg.suite_algos)
     for problem in cfg.problems:
         board = {e["algorithm"]: e for e in boards.get(problem, [])}
         algos = [a for a in cfg.algos if a in board]
         measure = [board[a]["scores"]["iqm"] + 1.0 for a in algos]
-        ranks = rankdata(-np.asarray(measure, float), method="average") if algos else []
+        ranked = [m for a, m in zip(algos, measure, strict=True) if a in common]
+        order = iter(rankdata(-np.asarray(ranked, float), method="average") if ranked else [])
+        ranks = [next(order) if a in common else float("nan") for a in algos]
         for a, m, r in zip(algos, measure, ranks, strict=True):
             s = board[a]["scores"]
             rows.append(
@@ -77,19 +82,24 @@ def problem_rows(boards: dict[str, list[dict]], cfg: CompareConfig) -> list[dict
     return rows
 
 
+def _ranked(rows: list[dict]) -> list[dict]:
+    """The rows of the suite's algorithms (those with a rank)."""
+    return [r for r in rows if not np.isnan(r["rank"])]
+
+
 def profile(rows: list[dict], algo: str, taus: Sequence[float]) -> list[float]:
     """The performance profile of `algo` at `taus`: the share of problems on which its measure
-    is within a factor tau of the best algorithm's there.
+    is within a factor tau of the best of the suite's algorithms' there.
 
     Args:
-        rows: `problem_rows`.
+        rows: `problem_rows` (those of algorithms outside the suite's are left out).
         algo: the algorithm.
         taus: the factors (>= 1).
 
     Returns:
         rho(tau) for each tau, over the problems on which `algo` has finished runs.
     """
-    ratios = []
+    ratios, rows = [], _ranked(rows)
     for problem in dict.fromkeys(r["problem"] for r in rows):
         here = [r for r in rows if r["problem"] == problem]
         mine = [r["measure"] for r in here if r["algorithm"] == algo]
@@ -104,7 +114,7 @@ def profile(rows: list[dict], algo: str, taus: Sequence[float]) -> list[float]:
 def profile_curves(rows: list[dict], cfg: CompareConfig, points: int = 400) -> dict:
     """Per algorithm, its profile (taus, rho) on a log grid of tau from 1 to the largest ratio
     seen (at least 4): what profile.png draws."""
-    ratios = []
+    ratios, rows = [], _ranked(rows)
     for problem in cfg.problems:
         here = [r["measure"] for r in rows if r["problem"] == problem]
         ratios += [max(here) / m for m in here]
@@ -119,8 +129,8 @@ def profile_curves(rows: list[dict], cfg: CompareConfig, points: int = 400) -> d
 
 
 def aggregate(rows: list[dict], cfg: CompareConfig) -> list[dict]:
-    """Per algorithm, its average rank over the problems and its profile at `TAUS`, best
-    average rank first.
+    """Per algorithm of the suite's (compared on every problem), its average rank over the
+    problems and its profile at `TAUS`, best average rank first.
 
     Args:
         rows: `problem_rows`.
@@ -130,8 +140,8 @@ def aggregate(rows: list[dict], cfg: CompareConfig) -> list[dict]:
         Rows of algorithm, problems (how many it has finished runs on), mean_rank, leads (the
         problems it leads, ties included) and rho_<tau> for each tau in TAUS.
     """
-    out = []
-    for algo in cfg.algos:
+    out, rows = [], _ranked(rows)
+    for algo in cfg.suite_algos:
         mine = [r for r in rows if r["algorithm"] == algo]
         if not mine:
             continue
