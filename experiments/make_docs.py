@@ -33,6 +33,10 @@ block's page):
   CMA-ES; 10 seeds): what a search finds when only walks pay.
 - bo_repeats: BO without its minimum separation (experiments/bo_repeats.toml, 10 seeds) against
   the compare stage's default BO: repeats and distinct walking gaits, rank-tested.
+- study: the study of experiments/report.toml from its compact records (docs/results/study/,
+  the finished runs of runs/docs/report added first): progress, the leaderboard, the declared
+  confirmatory family (on all seeds and on the seeds the pilots did not see), the claims at every
+  rung, the fixed-target table, the suite's aggregate, the seeds for 80 % power.
 - variants: the 1200-evaluation comparison of random, GA, BO and CMA-ES (seed 0) on model variants
   (servos as in 0.1, friction 0.7 / 1.3, the report's CPG start): does the ranking hold?
 - robustness: `mjxcpg robustness` on each algorithm's seed-0 run of the comparison.
@@ -61,6 +65,7 @@ STAGES = (
     "bo_repeats",
     "peers_pilot",
     "problems_pilot",
+    "study",
     "variants",
     "robustness",
 )

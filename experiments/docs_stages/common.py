@@ -28,6 +28,7 @@ PAGES = {
     "bo_repeats": DOCS / "algorithms.md",
     "peers_pilot": DOCS / "algorithms.md",
     "problems_pilot": DOCS / "results.md",
+    "study": DOCS / "results.md",
     "sweep": DOCS / "results.md",
     "default": DOCS / "results.md",
     "compare": DOCS / "results.md",

@@ -8,6 +8,7 @@ import pytest
 
 from mjxcpg.errors import HistoryError, RunError, UsageError
 from mjxcpg.evaluator import Evaluator
+from mjxcpg.search.history import History
 from mjxcpg.study.compare import CompareConfig, Shard, run_compare, show
 from mjxcpg.study.compare.config import all_runs, shard_runs
 from mjxcpg.study.compare.records import RECORD_FILE, compact, read_record
@@ -113,6 +114,9 @@ def test_show_of_the_records_is_show_of_the_runs(tmp_path, runs):
     _, _, text = read_record(rec / "ga" / "seed_1", "ga", 1)
     assert text["meta"]["machine"]["cpu"] and text["wall_s"] > 0
     assert text["meta"]["problem"] == "report" and text["evaluations"] == CFG["budget"]
+    h = History.load(runs / "ga" / "seed_1")  # the distinct walking gaits' exact parameters
+    g = text["gaits"]
+    np.testing.assert_array_equal(g["params"], np.asarray(h["params"])[g["index"]])
 
 
 def test_a_record_that_disagrees_or_is_of_another_run_is_refused(tmp_path, runs):

@@ -7,7 +7,8 @@ figures of `show` read: the outcome records of its first `budget` evaluations (r
 walking verdict at every rung of the ladder, the stepping verdict, slide and skid:
 `counts.OUTCOME`), and per rung the measures a count cannot show (distinct walking gaits,
 coverage, QD-score and its archive, repeats), the transfer check's outcome, the CPU it ran on
-and its wall time. `compact(src, out)` writes the records of a comparison's finished runs in
+and its wall time, and the run's distinct walking gaits with their exact parameters (to walk
+again: foot traces of the leaders' walks). `compact(src, out)` writes the records of a comparison's finished runs in
 the comparison's own layout (config.json files, `<problem>/<algorithm>/seed_<n>/`), so that a
 records directory is a comparison directory: `mjxcpg show RECORDS RUNS...` merges it with run
 directories and other records, and a run found in both must hold the same outcomes.
@@ -50,8 +51,11 @@ def make_record(history, budget: int, path: Path) -> bytes:
         path: the run directory (for its transfer check).
 
     Returns:
-        The record's bytes (`np.savez_compressed`: "outcomes", "archive.<rung>" and "record",
-        a JSON text of the run's meta, wall time and per-rung extras).
+        The record's bytes (`np.savez_compressed`: "outcomes"; "archive.<rung>"; "gaits.index"
+        and "gaits.params", the run's distinct walking gaits (`transfer.sets_to_check`) with
+        their parameters, and where the transfer check walked them "gaits.share" and
+        "gaits.transfers"; "record", a JSON text of the run's meta, wall time and per-rung
+        extras).
 
     Raises:
         RunError: the run holds fewer than `budget` evaluations.
@@ -60,7 +64,18 @@ def make_record(history, budget: int, path: Path) -> bytes:
 
     if history.n < budget:
         raise RunError(f"{path} holds {history.n} of {budget} evaluations: not finished")
+    from mjxcpg.study import transfer
+
     arrays = {"outcomes": run_outcomes(history)[:budget]}
+    # the distinct walking gaits (best first, at most transfer.MAX_SETS) with their exact
+    # parameters, so that the leaders' walks can be walked again without the run
+    gaits = transfer.sets_to_check(history, budget)
+    arrays["gaits.index"] = gaits.astype(np.int64)
+    arrays["gaits.params"] = np.asarray(history["params"], np.float64)[gaits]
+    checked = transfer.load(path)
+    if checked is not None and checked.get("sets") == gaits.tolist():
+        arrays["gaits.share"] = np.asarray(checked["share"], np.float64)
+        arrays["gaits.transfers"] = np.asarray(checked["transfers"], bool)
     extras = {}
     for name in verdict.RUNGS:
         e = run_extras(history, budget, path, walking=name)
@@ -105,7 +120,8 @@ def read_record(path: Path, algo: str, seed: int, walking: str | None = None):
     Returns:
         (outcomes, extras, text): the outcome records with the walking line at `walking`, that
         rung's `run_extras` (its archive included; transfers None at another rung than the
-        default, where the check did not walk), and the record's JSON text (meta, wall time).
+        default, where the check did not walk), and the record's JSON text (meta, wall time)
+        with "gaits": the distinct walking gaits' arrays (index, params; share, transfers).
 
     Raises:
         HistoryError: the file is unreadable, of another format, or of another run.
@@ -133,6 +149,7 @@ def read_record(path: Path, algo: str, seed: int, walking: str | None = None):
         rec[WALKING] = rec[rung_line(at)]
     extras = dict(text["extras"][at])
     extras["archive"] = arrays.get(f"archive.{at}")
+    text["gaits"] = {k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("gaits.")}
     return rec, extras, text
 
 
@@ -143,7 +160,7 @@ def compact(src: Path, out: Path, say=None) -> dict:
         src: a comparison directory (a suite's, or one problem's).
         out: the records directory: new, or one holding records of the same comparison (its
             config.json the same); a record already there is kept, and must hold the same
-            outcomes as the run.
+            outcomes as the run (made again where the run's transfer check came after it).
         say: a callable given a line per record written (None: quiet).
 
     Returns:
@@ -155,6 +172,7 @@ def compact(src: Path, out: Path, say=None) -> dict:
         HistoryError: a damaged run.
     """
     from mjxcpg.search.history import History
+    from mjxcpg.study import transfer
     from mjxcpg.study.compare.config import check_same_config
     from mjxcpg.study.compare.results import run_outcomes
 
@@ -182,11 +200,12 @@ def compact(src: Path, out: Path, say=None) -> dict:
                 continue
             target = run_dir(dest, algo, seed)
             if (target / RECORD_FILE).exists():
-                rec, _, _ = read_record(target, algo, seed)
+                rec, ext, _ = read_record(target, algo, seed)
                 if not np.array_equal(rec, run_outcomes(h)[: part.budget]):
                     raise RunError(f"{target / RECORD_FILE} disagrees with the run in {run}")
-                tally["kept"] += 1
-                continue
+                if ext["transfers"] is not None or transfer.load(run) is None:
+                    tally["kept"] += 1
+                    continue  # a record made before its run's transfer check is made again
             data = make_record(h, part.budget, run)
             target.mkdir(parents=True, exist_ok=True)
             atomic_write(target / RECORD_FILE, lambda f, data=data: f.write(data))

@@ -162,6 +162,7 @@ def load_rewards(
     skip_damaged: bool = False,
     extras: dict | None = None,
     walking: str | None = None,
+    seeds: dict | None = None,
 ) -> tuple[dict[str, list[np.ndarray]], list[str]]:
     """Every run's outcome records per algorithm (seed order), from one or several directories.
 
@@ -176,6 +177,8 @@ def load_rewards(
         extras: a dict to fill, per algorithm, with each run's `run_extras` (seed order); None
             for none.
         walking: the rung the walking line is judged at (`run_outcomes`; default: the default).
+        seeds: a dict to fill, per algorithm, with the seed of each run found (seed order);
+            None for none.
 
     Returns:
         The outcome records (`run_outcomes`) per algorithm of the runs found, and the damaged
@@ -222,6 +225,8 @@ def load_rewards(
                     "merge only shards (or records) of one comparison"
                 )
         rewards.setdefault(algo, []).append(r0)
+        if seeds is not None:
+            seeds.setdefault(algo, []).append(seed)
         if extras is not None:  # per run, in seed order as the rewards
             extras.setdefault(algo, []).append(e0())
     return rewards, damaged
