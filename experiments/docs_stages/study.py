@@ -116,9 +116,9 @@ def run(fresh: bool) -> None:
     from mjxcpg.runtime.files import plain
     from mjxcpg.search.counts import LADDER, WALKING, final_counts
     from mjxcpg.study.compare import leaderboard_table, show
-    from mjxcpg.study.compare.leaderboard import leaderboard_rows
     from mjxcpg.study.compare.anytime import fixed_target_table
     from mjxcpg.study.compare.config import CompareConfig, problem_dir
+    from mjxcpg.study.compare.leaderboard import leaderboard_rows
     from mjxcpg.study.compare.records import compact
     from mjxcpg.study.compare.results import CLAIMS, load_rewards
     from mjxcpg.study.compare.suite import aggregate_table
