@@ -9,9 +9,10 @@ walking verdict at every rung of the ladder, the stepping verdict, slide and ski
 coverage, QD-score and its archive, repeats), the transfer check's outcome, the CPU it ran on
 and its wall time, and the run's distinct walking gaits with their exact parameters (to walk
 again: foot traces of the leaders' walks). `compact(src, out)` writes the records of a
-comparison's finished runs in the comparison's own layout (config.json files, `<problem>/<algorithm>/seed_<n>/`), so that a
-records directory is a comparison directory: `mjxcpg show RECORDS RUNS...` merges it with run
-directories and other records, and a run found in both must hold the same outcomes.
+comparison's finished runs in the comparison's own layout (config.json files,
+`<problem>/<algorithm>/seed_<n>/`), so that a records directory is a comparison directory:
+`mjxcpg show RECORDS RUNS...` merges it with run directories and other records, and a run
+found in both must hold the same outcomes.
 """
 
 from __future__ import annotations
