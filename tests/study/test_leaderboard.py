@@ -75,3 +75,5 @@ def test_the_leaderboard_reads_zero_inflated_counts_by_iqm_and_success():
     assert 0.30 < rnd["scores"]["success_hi"] < 0.31  # 0 of 10 still allows up to 31 %
     text = leaderboard_table(board, cfg).text()
     assert "0.0 (all equal)" in text and "6/10 [26%, 88%]" in text
+    table = leaderboard_table(board, cfg)
+    assert table.rows[0][table.columns.index("mean")] == "19.9"  # (61+48+20+3+66+1) / 10

@@ -138,6 +138,7 @@ def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
             e["algorithm"],
             str(e["seeds"]),
             _iqm_cell(e["scores"]),
+            f"{e['scores']['mean']:.1f}",
             _success_cell(e["scores"]),
             _cell(e["walking"], e["seeds"]),
             *(_cell(e.get(line), e["seeds"]) for line in OTHER_RUNGS),
@@ -155,6 +156,7 @@ def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
             "algorithm",
             "seeds",
             "walking sets, IQM [95% CI]",
+            "mean",
             "success [95% CI]",
             "median [IQR]",
             *(f"at {line.split(':')[1]}" for line in OTHER_RUNGS),
@@ -169,13 +171,16 @@ def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
         note=(
             "walking sets at the default rung, ranked by their interquartile mean over seeds "
             "(95% BCa bootstrap interval; 'all equal' where every seed gave the same count, BCa "
-            "being undefined there), ties to the higher mean; success: seeds with at least one "
+            "being undefined there), ties to the higher mean (then the higher success rate, then "
+            "the name: every seed at 0 is IQM 0 (all equal), success 0, a tie listed by name); "
+            "mean: over seeds; success: seeds with at least one "
             "walking set (Clopper-Pearson 95%); other cells: median [25th, 75th percentile] "
             "over seeds; at strict and lenient (shown); coverage and QD-score of the walking sets "
             "in the gait descriptors' grid; beats: the algorithms it finds more "
             f"walking sets than (one-sided Mann-Whitney U, Holm-adjusted p < {ALPHA:g})"
         ),
-        align=("r", "l", "r", "r", "r", "r", *("r" for _ in OTHER_RUNGS), "r", "r", "r", "r", "l"),
+        align=("r", "l", "r", "r", "r", "r", "r", *("r" for _ in OTHER_RUNGS), "r", "r", "r", "r",
+               "l"),  # fmt: skip
     )
 
 
