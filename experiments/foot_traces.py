@@ -16,6 +16,12 @@ out of stance but within `gait.LIFT_HEIGHT` of the floor (scuffing). Right: each
 (dots) and each touch-down's skid (crosses), per foot and floor, against the two limits.
 
     python experiments/foot_traces.py [--out docs/foot_traces.png]
+    python experiments/foot_traces.py --leaders docs/results/study [--top 4] --out FILE.png
+
+With `--leaders`, the gaits are the leaders' instead: for each of the `--top` algorithms of the
+study's leaderboard on its first problem (docs/results/study.json, `make_docs.py study`), its
+best walking set over the seeds' compact records (each record keeps its run's distinct walking
+gaits with their exact parameters), walked on the problem it was found on.
 """
 
 from __future__ import annotations
@@ -79,6 +85,32 @@ def pick() -> list[tuple[str, np.ndarray]]:
     return out
 
 
+def pick_leaders(records: Path, top: int) -> tuple[str, list[tuple[str, np.ndarray]]]:
+    """(problem, [(title, parameters)]) of the best walking set of each of the `top` leaders."""
+    from mjxcpg.study.compare.config import all_runs, load_config, problem_dir, run_dir
+    from mjxcpg.study.compare.records import RECORD_FILE, read_record
+
+    board = json.loads((records.parent / f"{records.name}.json").read_text())["leaderboard"]
+    cfg = load_config(records)
+    problem = cfg.problems[0]
+    part = cfg.of_problem(problem)
+    out = []
+    for entry in board[:top]:
+        algo, best = entry["algorithm"], None
+        for a, seed in all_runs(part):
+            path = run_dir(problem_dir(records, cfg, problem), a, seed)
+            if a != algo or not (path / RECORD_FILE).exists():
+                continue
+            rec, _, text = read_record(path, a, seed)
+            g = text["gaits"]
+            if len(g["index"]) and (best is None or rec["reward"][g["index"][0]] > best[0]):
+                best = (float(rec["reward"][g["index"][0]]), seed, g["params"][0])
+        if best is not None:
+            title = f"{algo} (rank {entry['rank']}), seed {best[1]}: its best walking set"
+            out.append((title, np.asarray(best[2])))
+    return problem, out
+
+
 def slippery(model, mu: float):
     """The model with the sole-floor sliding friction set to mu (the panel's friction 0.6)."""
     m = copy.deepcopy(model)
@@ -90,7 +122,11 @@ def slippery(model, mu: float):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "foot_traces.png")
+    ap.add_argument("--leaders", type=Path, help="a study's records (docs/results/study)")
+    ap.add_argument("--top", type=int, default=4, help="how many leaders (default 4)")
     args = ap.parse_args()
+    if args.leaders is not None and not (args.leaders / "config.json").is_file():
+        ap.error(f"--leaders {args.leaders} holds no records (config.json missing)")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -101,10 +137,16 @@ def main() -> int:
     from mjxcpg.study import stance
     from mjxcpg.walk import gait, verdict
 
-    nominal = Evaluator(backend="native")
-    wet = Evaluator(backend="native", model=slippery(nominal.model, SLIPPERY))
+    from mjxcpg.walk import problems
+    from mjxcpg.walk.rollout import WalkConfig
+
+    name, sets = pick_leaders(args.leaders, args.top) if args.leaders else ("report", pick())
+    prob = problems.get(name)
+    space = prob.space()
+    walk = dict(space=space, cfg=prob.walk(WalkConfig(), space), problem=name)
+    nominal = Evaluator(backend="native", **walk)
+    wet = Evaluator(backend="native", model=slippery(nominal.model, SLIPPERY), **walk)
     floors = (("nominal", nominal), (f"friction {SLIPPERY}", wet))
-    sets = pick()
     r = verdict.rung()
     fig, axes = plt.subplots(
         len(sets), 3, figsize=(15, 2.7 * len(sets)), gridspec_kw={"width_ratios": [2, 2, 1.3]}
