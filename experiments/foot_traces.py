@@ -135,9 +135,7 @@ def main() -> int:
     from mjxcpg.backends import analysis
     from mjxcpg.evaluator import Evaluator
     from mjxcpg.study import stance
-    from mjxcpg.walk import gait, verdict
-
-    from mjxcpg.walk import problems
+    from mjxcpg.walk import gait, problems, verdict
     from mjxcpg.walk.rollout import WalkConfig
 
     name, sets = pick_leaders(args.leaders, args.top) if args.leaders else ("report", pick())
