@@ -12,6 +12,15 @@ from docs_stages.comparison import comparison_text, headline_text, run_compariso
 
 def run(fresh: bool) -> None:
     """The docs' 10-seed comparison (experiments/report.toml)."""
+    import tomllib
+
+    if "problems" in tomllib.loads((ROOT / "experiments" / "report.toml").read_text()):
+        raise SystemExit(
+            "experiments/report.toml is the study now (a suite with seeds per algorithm): its "
+            "tables come from `make_docs.py study`; this stage's blocks (and the soles, "
+            "bo_repeats and robustness stages that read its runs) are rewritten from the study "
+            "once all its runs are in (docs/results.md, 'The study')"
+        )
     out, wall = run_comparison("report", "experiments/report.toml", fresh)
     shutil.copy(out / "counts.png", DOCS / "compare.png")
     for name in ("counts", "rank_tests", "extras", "leaderboard"):

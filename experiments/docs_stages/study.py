@@ -97,17 +97,22 @@ def _unseen_family(cfg) -> list[dict]:
 
 def _power_rows(family: list[dict], counts: dict) -> list[list]:
     """For each test of the family that does not hold: the seeds per algorithm at which the
-    rank test would show it with 80 % power, resampling the observed counts, at Holm's first
-    level (the family's 5 % over its size: the worst case)."""
+    rank test would show the direction the data favour (A > B where P(A > B) >= 0.5, else
+    B > A) with 80 % power, resampling the observed counts, at Holm's first level (the family's
+    5 % over its size: the worst case)."""
     from mjxcpg.study.stats import seeds_for_power
 
     alpha = 0.05 / max(len(family), 1)
     rows = []
     for r in family:
-        if r["p_holm"] < 0.05 or not 0.5 < r["effect"]:
+        if r["p_holm"] < 0.05:
             continue
-        n = seeds_for_power(counts[r["a"]], counts[r["b"]], alpha, POWER)
-        rows.append([f"{r['a']} > {r['b']}", f"{r['effect']:.2f}", str(n) if n else "> 100"])
+        a, b, effect = r["a"], r["b"], r["effect"]
+        if effect < 0.5:
+            a, b, effect = b, a, 1.0 - effect
+        n = seeds_for_power(counts[a], counts[b], alpha, POWER)
+        rows.append([f"{a} > {b}", f"{effect:.2f}", f"{r['n_a']} / {r['n_b']}",
+                     str(n) if n else "> 100"])  # fmt: skip
     return rows
 
 
@@ -177,9 +182,10 @@ def run(fresh: bool) -> None:
     if power:
         text += (
             "\n\nThe family's tests that do not hold, and the seeds per algorithm at which the "
-            f"rank test would show them with {POWER:.0%} power (resampling the observed "
-            "counts, at the family's 5 % over its size):\n\n"
-            + table(["test", "P(A > B)", "seeds for 80 %"], power)
+            f"rank test would show the direction the data favour with {POWER:.0%} power "
+            "(resampling the observed counts, at the family's 5 % over its size; '> 100' where "
+            "no number of seeds up to 100 does):\n\n"
+            + table(["direction", "P(A > B)", "seeds now", "seeds for 80 %"], power)
         )
     shutil.copy(SHOWN / primary / "anytime.png", DOCS / "study_anytime.png")
     text += "\n\n![fixed-target ECDFs and win rates](study_anytime.png)"
