@@ -148,3 +148,20 @@ def test_records_of_another_comparison_are_refused(tmp_path, evaluator, runs):
     compact(runs, rec)
     with pytest.raises(RunError, match="seeds: saved 2, given 1"):
         compact(other, rec)
+
+
+def test_a_record_made_before_its_runs_transfer_check_is_made_again(tmp_path, runs):
+    import shutil
+
+    src = tmp_path / "runs"
+    shutil.copytree(runs, src)
+    check = src / "ga" / "seed_0" / "transfers.json"
+    saved = check.read_bytes()
+    check.unlink()  # the run finished, its check not yet written
+    rec = tmp_path / "records"
+    compact(src, rec)
+    assert read_record(rec / "ga" / "seed_0", "ga", 0)[1]["transfers"] is None
+    check.write_bytes(saved)
+    t = compact(src, rec)
+    assert (t["written"], t["kept"]) == (1, 3)
+    assert read_record(rec / "ga" / "seed_0", "ga", 0)[1]["transfers"] is not None
