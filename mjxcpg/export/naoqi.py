@@ -69,7 +69,8 @@ def replay_note(trace, space=None) -> str | None:
     return (
         "an open-loop replay of one simulated walk: the controller feeds back "
         f"({', '.join(heard)}), but these are the targets it sent in simulation; on a real NAO "
-        "they are replayed without that feedback, so its own touch-downs and hip angles change nothing"
+        "they are replayed without that feedback, so its own touch-downs and hip angles change "
+        "nothing"
     )
 
 

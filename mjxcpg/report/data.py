@@ -133,7 +133,8 @@ def _load_run(path: Path, walking: str | None) -> Source:
     from mjxcpg.search.history import History
     from mjxcpg.study.compare.config import CompareConfig
     from mjxcpg.study.compare.figure import plot, plot_archive
-    from mjxcpg.study.compare.results import count_rows, run_extras, run_outcomes
+    from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
+    from mjxcpg.study.compare.results import count_rows
     from mjxcpg.study.compare.shown import Shown
 
     h = History.load(path)

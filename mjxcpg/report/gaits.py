@@ -55,7 +55,7 @@ def best_gaits(runs: Sequence, n: int = GAITS, walking: str | None = None) -> li
         The chosen sets as `Gait`s, in the order chosen (no image or re-walk yet).
     """
     from mjxcpg.search.counts import DISTINCT_RADIUS, on_walking_line
-    from mjxcpg.study.compare.results import run_outcomes
+    from mjxcpg.study.compare.outcomes import run_outcomes
 
     pool = []  # (history, arrays, outcomes) per run that holds evaluations
     for h in runs:

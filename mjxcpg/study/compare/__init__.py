@@ -17,7 +17,8 @@ tables as text), `leaderboard` (the algorithms ranked by walking sets), `figure`
 
 from mjxcpg.study.compare.config import CONFIG_FILE, CompareConfig, Shard, run_dir
 from mjxcpg.study.compare.leaderboard import leaderboard_table
-from mjxcpg.study.compare.results import CLAIMS, run_outcomes
+from mjxcpg.study.compare.outcomes import run_outcomes
+from mjxcpg.study.compare.results import CLAIMS
 from mjxcpg.study.compare.runner import run_compare
 from mjxcpg.study.compare.shown import Shown, show
 from mjxcpg.study.compare.text import format_extras, format_table, format_tests

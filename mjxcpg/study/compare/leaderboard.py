@@ -179,8 +179,21 @@ def leaderboard_table(board: list[dict], cfg: CompareConfig) -> Table:
             "in the gait descriptors' grid; beats: the algorithms it finds more "
             f"walking sets than (one-sided Mann-Whitney U, Holm-adjusted p < {ALPHA:g})"
         ),
-        align=("r", "l", "r", "r", "r", "r", "r", *("r" for _ in OTHER_RUNGS), "r", "r", "r", "r",
-               "l"),  # fmt: skip
+        align=(
+            "r",
+            "l",
+            "r",
+            "r",
+            "r",
+            "r",
+            "r",
+            *("r" for _ in OTHER_RUNGS),
+            "r",
+            "r",
+            "r",
+            "r",
+            "l",
+        ),  # fmt: skip
     )
 
 

@@ -61,7 +61,7 @@ def make_record(history, budget: int, path: Path) -> bytes:
     Raises:
         RunError: the run holds fewer than `budget` evaluations.
     """
-    from mjxcpg.study.compare.results import run_extras, run_outcomes
+    from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
 
     if history.n < budget:
         raise RunError(f"{path} holds {history.n} of {budget} evaluations: not finished")
@@ -175,7 +175,7 @@ def compact(src: Path, out: Path, say=None) -> dict:
     from mjxcpg.search.history import History
     from mjxcpg.study import transfer
     from mjxcpg.study.compare.config import check_same_config
-    from mjxcpg.study.compare.results import run_outcomes
+    from mjxcpg.study.compare.outcomes import run_outcomes
 
     src, out = Path(src), Path(out)
     cfg = load_config(src)

@@ -1,21 +1,21 @@
-"""A comparison's results: the runs' rewards and outcomes read back (shards merged), the extra
-measures per run (distinct gaits, repeats, transfers, and the transfer check that makes them),
-the count rows and the rank tests."""
+"""A comparison's results: the runs' outcomes and extra measures (`outcomes`) read back from
+runs and compact records (`records`), shards merged; the transfer check that makes a run's
+transfers; the count rows and the rank tests."""
 
 from __future__ import annotations
 
 import os
 import sys
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError
-from mjxcpg.search.counts import WALKING, final_counts, outcomes, rung_line
+from mjxcpg.search.counts import WALKING, final_counts
 from mjxcpg.study.compare.config import CompareConfig, all_lines, all_runs, run_dir
-from mjxcpg.walk import verdict
+from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
+from mjxcpg.study.compare.records import RECORD_FILE, read_record
 
 __all__ = [
     "CLAIMS",
@@ -26,8 +26,6 @@ __all__ = [
     "extras_rows",
     "load_rewards",
     "rank_tests",
-    "run_extras",
-    "run_outcomes",
 ]
 
 # The report's claims, each a one-sided rank test "A finds more than B" (a row of rank_tests),
@@ -48,99 +46,6 @@ TESTED_EXTRAS = {
 # The columns of extras.csv after algorithm, run and evaluations, in order.
 _EXTRAS_COLUMNS = ("distinct_walking", "coverage", "qd_score", "repeats", "transfers",
                    "transfer_checked", "transfer_walks", "transfer_seconds")  # fmt: skip
-
-
-def run_outcomes(history, at: str | None = None) -> np.ndarray:
-    """A run's outcome records (`counts.outcomes`): reward and the walking verdict at every rung
-    of the ladder per evaluation, judged from its recorded fields (`verdict.is_walking`).
-
-    Args:
-        history: the run's `History`.
-        at: the rung the `WALKING` line stands for (default: the default rung; `--walking`).
-
-    Returns:
-        The outcome records, one per evaluation. A rung whose fields the run did not record (a
-        run of an earlier definition) walks none, with a warning naming the run and the rung;
-        the walking line then shows the run's own recorded verdict (none where it has none).
-    """
-    at = verdict.rung(at or verdict.DEFAULT_RUNG).name
-    names = set(history.field_names)
-    verdicts, missing = {}, {}
-    for name in verdict.RUNGS:
-        try:
-            verdicts[name] = verdict.is_walking({f: history[f] for f in names & _READ}, name)
-        except KeyError as err:
-            verdicts[name], missing[name] = None, err.args[0]
-    walking = verdicts[at]
-    if walking is None and "walking" in names:  # a run of an earlier definition
-        walking = history["walking"]
-    if missing and "walking" in names:
-        where = getattr(history, "path", "a run")
-        lacks = ", ".join(sorted(set(missing.values())))
-        said = "; its walking line is its own recorded verdict" if verdicts[at] is None else ""
-        warnings.warn(
-            f"{where}: recorded under an earlier walking definition (no {lacks}): walking at "
-            f"{', '.join(missing)} cannot be judged from its fields{said}",
-            stacklevel=2,
-        )
-    lines = {rung_line(n): v for n, v in verdicts.items() if v is not None}
-    lines.pop(WALKING, None)  # the walking line stands for `at`
-    steps = slide = skid = None
-    if not missing:
-        fields = {f: history[f] for f in _READ}
-        steps = verdict.is_walking(fields, verdict.STEPPING)
-        slide, skid = (verdict.larger_foot(fields, k) for k in ("slide_max", "skid"))
-    return outcomes(history.reward, walking, lines, steps, slide, skid)
-
-
-_READ = frozenset(verdict.VERDICT_FIELDS)
-
-
-def run_extras(history, budget: int, path: Path | None = None, walking: str | None = None) -> dict:
-    """What a count cannot show, in a run's first `budget` evaluations.
-
-    Args:
-        history: the run's `History`.
-        budget: how many of its evaluations to look at.
-        path: the run directory, where its transfer check (`transfer.py`) may be stored.
-        walking: the rung the walking sets are judged at (`run_outcomes`); the transfer check
-            walked the panel at the default rung, so at another it is not shown (None).
-
-    Returns:
-        distinct_walking (`counts.distinct` of the walking sets), coverage and qd_score (the
-        walking sets in the descriptors' grid, `search.diversity`; None for a run without the
-        descriptors' fields), repeats (`counts.repeats`),
-        evaluations, and transfers: how many of the gaits checked transfer, None where `path`
-        holds no transfer check of these evaluations; with one, also transfer_checked,
-        transfer_walks and transfer_seconds.
-    """
-    from mjxcpg.search import diversity
-    from mjxcpg.search.counts import distinct, on_walking_line, repeats
-    from mjxcpg.study import transfer
-
-    u = history["U"][:budget]
-    rec = run_outcomes(history, walking)[:budget]
-    walks = on_walking_line(rec["reward"], rec["walking"])
-    arch = diversity.run_archive(history, walks, budget)
-    out = {
-        "distinct_walking": distinct(u, rec["reward"], walks),
-        "coverage": None if arch is None else diversity.coverage(arch),
-        "qd_score": None if arch is None else diversity.qd_score(arch),
-        "archive": arch,  # (cells,) best reward per cell, NaN where empty; not in extras.csv
-        "repeats": repeats(u),
-        "evaluations": len(u),
-        "transfers": None,
-    }
-    rejudged = walking is not None and verdict.rung(walking).name != verdict.DEFAULT_RUNG
-    checked = transfer.load(path) if path is not None and not rejudged else None
-    if checked is not None and checked["key"]["evaluations"] == len(u):
-        out |= {
-            "transfers": checked["transferred"],
-            "transfer_checked": checked["checked"],
-            "transfer_walks": checked["walks_run"],
-            "transfer_seconds": checked["seconds"],
-        }
-    return out
 
 
 def _load_run(path: Path, algo: str, seed: int):
@@ -189,8 +94,6 @@ def load_rewards(
             `skip_damaged`.
         RunError: a run found in two directories with different evaluations.
     """
-    from mjxcpg.study.compare.records import RECORD_FILE, read_record
-
     dirs = [Path(out)] if isinstance(out, str | os.PathLike) else [Path(d) for d in out]
     rewards: dict[str, list[np.ndarray]] = {}
     damaged: list[str] = []
