@@ -87,6 +87,10 @@ def test_only_makes_the_named_algorithms_runs_and_show_names_the_rest(tmp_path, 
         run_compare(
             cfg, tmp_path / "x", evaluator=evaluator, progress=False, shard=Shard(1, 1, "bo")
         )
+    suite = CompareConfig(**{**CFG, "problems": ("report", "reset")})
+    with pytest.raises(UsageError, match=r"--only names algorithms .*: \['bo'\]"):
+        run_compare(suite, tmp_path / "y", progress=False, shard=Shard(1, 1, "bo"))
+    assert not (tmp_path / "y").exists()  # refused before anything is written
     out = tmp_path / "only"
     first = run_compare(cfg, out, evaluator=evaluator, progress=False, shard=Shard(1, 1, "ga"))
     assert first.missing == ["random: 2 of 2 seeds unfinished"]

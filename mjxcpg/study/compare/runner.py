@@ -93,6 +93,7 @@ def _check_suite(cfg: CompareConfig, out: Path, resume: bool, shard: Shard) -> d
     """
     from mjxcpg.validate import new_dir
 
+    shard.check(cfg)
     has_content = out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir())
     if has_content and (resume or not shard.whole):
         check_same_config(cfg, out)
