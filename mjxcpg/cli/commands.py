@@ -247,7 +247,7 @@ def cmd_compare(args) -> int:
             raise UsageError(f"--only must name at least one algorithm, got {args.only!r}")
     cfg = _compare_config(args)
     try:  # run_compare's pre-flight refuses bad input before any model loads
-        shown = run_compare(cfg, args.out, resume=args.resume, shard=shard)
+        shown = run_compare(cfg, args.out, resume=args.resume, shard=shard, records=args.records)
     except KeyboardInterrupt:
         say(
             ("\n" if sys.stderr.isatty() else "")  # a terminal's status line ends first

@@ -293,6 +293,13 @@ def _add_compare(sub, algos: str) -> None:
         help="make only these algorithms' runs now, comma-separated (of the comparison's); the "
         "others stay to run, and `mjxcpg show` names them",
     )
+    c.add_argument(
+        "--records",
+        type=Path,
+        default=None,
+        help="the same comparison's compact records (mjxcpg compact): the runs they hold are "
+        "not made again (a study continued in another session)",
+    )
     c.set_defaults(func=commands.cmd_compare)
 
 

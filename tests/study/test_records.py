@@ -169,3 +169,23 @@ def test_a_record_made_before_its_runs_transfer_check_is_made_again(tmp_path, ru
     t = compact(src, rec)
     assert (t["written"], t["kept"]) == (1, 3)
     assert read_record(rec / "ga" / "seed_0", "ga", 0)[1]["transfers"] is not None
+
+
+def test_a_study_continued_from_its_records_makes_only_the_runs_they_lack(
+    tmp_path, evaluator, runs
+):
+    import shutil
+
+    rec = tmp_path / "records"
+    compact(runs, rec)
+    shutil.rmtree(rec / "ga" / "seed_1")
+    cfg = CompareConfig(**CFG)
+    out = tmp_path / "next"
+    run_compare(cfg, out, evaluator=evaluator, progress=False, records=rec)
+    made = sorted(str(p.relative_to(out)) for p in out.glob("*/seed_*"))
+    assert made == ["ga/seed_1"]
+    merged = show([rec, out], out=tmp_path / "m")
+    assert merged.missing == [] and merged.rows == show(runs, out=tmp_path / "a").rows
+    other = tmp_path / "other"
+    with pytest.raises(RunError, match="seeds: saved 2, given 3"):
+        run_compare(CompareConfig(**{**CFG, "seeds": 3}), other, evaluator=evaluator, records=rec)

@@ -150,6 +150,7 @@ def run_compare(
     evaluator=None,
     progress: bool = True,
     shard: Shard | None = None,
+    records: Path | None = None,
 ) -> Shown:
     """Run the comparison (or shard `shard` of it) into `out`, then tabulate what is there.
 
@@ -165,6 +166,9 @@ def run_compare(
         evaluator: what walks the parameter sets; None: one made from `cfg`.
         progress: print the status line (`Progress`) and transfer checks on stderr.
         shard: the shard to run; None: the whole comparison.
+        records: a directory of the same comparison's compact records (`records.compact`):
+            the runs it holds a record of are not made again (a study continued in another
+            session, its earlier runs kept only as records); None: none skipped.
 
     Returns:
         `show(out)`: the tables of everything in `out`, including other shards' runs.
@@ -180,10 +184,12 @@ def run_compare(
 
     shard = shard or Shard()
     out = Path(out)
+    if records is not None:
+        check_same_config(cfg, Path(records))  # the records must be of this comparison
     if cfg.suite:
-        return _run_suite(cfg, out, resume, evaluator, progress, shard)
+        return _run_suite(cfg, out, resume, evaluator, progress, shard, records)
     algs = check_compare(cfg, out, resume, shard)  # the pre-flight, before the evaluator is made
-    runs = shard_runs(cfg, shard)
+    runs = [r for r in shard_runs(cfg, shard) if not _recorded(records, *r)]
     if evaluator is None:
         evaluator = make_evaluator(
             cfg.backend,
@@ -227,8 +233,21 @@ def run_compare(
     return show([out])
 
 
+def _recorded(records: Path | None, algo: str, seed: int) -> bool:
+    """Whether `records` holds the compact record of `algo`'s run of `seed`."""
+    from mjxcpg.study.compare.records import RECORD_FILE
+
+    return records is not None and (run_dir(records, algo, seed) / RECORD_FILE).exists()
+
+
 def _run_suite(
-    cfg: CompareConfig, out: Path, resume: bool, evaluator, progress: bool, shard: Shard
+    cfg: CompareConfig,
+    out: Path,
+    resume: bool,
+    evaluator,
+    progress: bool,
+    shard: Shard,
+    records: Path | None = None,
 ) -> Shown:
     """`run_compare` of a suite: its config.json, then each problem's comparison in
     `problem_dir`, one after the other (each with its own evaluator), then `show` of them all."""
@@ -250,5 +269,8 @@ def _run_suite(
         where = problem_dir(out, cfg, problem)
         if progress:
             print(f"problem {problem}: {where}", file=sys.stderr, flush=True)
-        run_compare(cfg.of_problem(problem), where, resume, None, progress, on)
+        part = None if records is None else problem_dir(Path(records), cfg, problem)
+        if part is not None and not (part / CONFIG_FILE).is_file():
+            part = None  # no record of this problem yet
+        run_compare(cfg.of_problem(problem), where, resume, None, progress, on, part)
     return show([out])
