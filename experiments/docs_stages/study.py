@@ -47,7 +47,7 @@ def _progress(cfg) -> tuple[list[list], dict]:
                     cpu = text["meta"].get("machine") or {}
                     key = f"{cpu.get('cpu', '?')}, {cpu.get('cores', '?')} cores"
                     cpus[key] = cpus.get(key, 0) + 1
-                    wall += float(text["wall_s"])
+                    wall += float(text["span_s"])
             done, planned = done + len(have), planned + len(seeds)
             rows.append([problem, algo, f"{len(have)} of {len(seeds)}", _spans(have)])
     return rows, {"cpus": cpus, "wall_s": wall, "done": done, "planned": planned}
@@ -161,7 +161,8 @@ def run(fresh: bool) -> None:
     text = (
         f"**{where['done']} of the {where['planned']} runs planned are finished** "
         f"(records in `docs/results/study/`, made on {cpus}; {where['wall_s'] / 3600:.1f} h of "
-        "run time, one process each). Until every run is in, each table below is of the runs "
+        "the runs' own time, first batch to last, summed; the shards ran two processes side by "
+        "side). Until every run is in, each table below is of the runs "
         "finished, and the family's seeds are those of its runs.\n\n"
         + table(["problem", "algorithm", "runs", "seeds"], progress, "llrl")
         + "\n\n"

@@ -116,7 +116,7 @@ def test_show_of_the_records_is_show_of_the_runs(tmp_path, runs):
     assert show([rec, runs], out=tmp_path / "m").rows == a.rows  # records and runs merge
     assert compact(runs, rec)["kept"] == 4  # a second pass keeps what is there
     _, _, text = read_record(rec / "ga" / "seed_1", "ga", 1)
-    assert text["meta"]["machine"]["cpu"] and text["wall_s"] > 0
+    assert text["meta"]["machine"]["cpu"] and 0 < text["walk_s"] <= text["span_s"]
     assert text["meta"]["problem"] == "report" and text["evaluations"] == CFG["budget"]
     h = History.load(runs / "ga" / "seed_1")  # the distinct walking gaits' exact parameters
     g = text["gaits"]

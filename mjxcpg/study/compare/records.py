@@ -7,8 +7,9 @@ figures of `show` read: the outcome records of its first `budget` evaluations (r
 walking verdict at every rung of the ladder, the stepping verdict, slide and skid:
 `counts.OUTCOME`), and per rung the measures a count cannot show (distinct walking gaits,
 coverage, QD-score and its archive, repeats), the transfer check's outcome, the CPU it ran on
-and its wall time, and the run's distinct walking gaits with their exact parameters (to walk
-again: foot traces of the leaders' walks). `compact(src, out)` writes the records of a
+and its time (walk_s: its walks'; span_s: first batch to last, the asks too), and the run's
+distinct walking gaits with their exact parameters (to walk again: foot traces of the leaders'
+walks). `compact(src, out)` writes the records of a
 comparison's finished runs in the comparison's own layout (config.json files,
 `<problem>/<algorithm>/seed_<n>/`), so that a records directory is a comparison directory:
 `mjxcpg show RECORDS RUNS...` merges it with run directories and other records, and a run
@@ -61,6 +62,7 @@ def make_record(history, budget: int, path: Path) -> bytes:
     Raises:
         RunError: the run holds fewer than `budget` evaluations.
     """
+    from mjxcpg.search.context import run_problem
     from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
 
     if history.n < budget:
@@ -84,12 +86,18 @@ def make_record(history, budget: int, path: Path) -> bytes:
         if arch is not None:
             arrays[f"archive.{name}"] = np.asarray(arch, np.float64)
         extras[name] = e
-    wall = sum(float(b.wall_time) for b in _batches(history, budget))
+    made = _batches(history, budget)
+    walk = sum(float(b.wall_time) for b in made)
+    # from the first batch's start to the last one's end: the asks too (and any pause between a
+    # run's interruption and its resumption)
+    span = float(made[-1].finished_at - made[0].finished_at + made[0].wall_time) if made else 0.0
     text = {
         "format": RECORD_FORMAT,
-        "meta": {k: history.meta.get(k) for k in _META_KEYS},
+        "meta": {k: history.meta.get(k) for k in _META_KEYS}
+        | {"problem": run_problem(history.meta)},
         "evaluations": budget,
-        "wall_s": wall,
+        "walk_s": walk,
+        "span_s": span,
         "extras": extras,
     }
     arrays["record"] = np.asarray(json.dumps(text, sort_keys=True))
