@@ -107,11 +107,11 @@ def _power_rows(family: list[dict], counts: dict) -> list[list]:
     for r in family:
         if r["p_holm"] < 0.05:
             continue
-        a, b, effect = r["a"], r["b"], r["effect"]
+        a, b, effect, tested = r["a"], r["b"], r["effect"], "yes"
         if effect < 0.5:
-            a, b, effect = b, a, 1.0 - effect
+            a, b, effect, tested = b, a, 1.0 - effect, "no (the reverse)"
         n = seeds_for_power(counts[a], counts[b], alpha, POWER)
-        rows.append([f"{a} > {b}", f"{effect:.2f}", f"{r['n_a']} / {r['n_b']}",
+        rows.append([f"{a} > {b}", tested, f"{effect:.2f}", f"{r['n_a']} / {r['n_b']}",
                      str(n) if n else "> 100"])  # fmt: skip
     return rows
 
@@ -186,7 +186,11 @@ def run(fresh: bool) -> None:
             f"rank test would show the direction the data favour with {POWER:.0%} power "
             "(resampling the observed counts, at the family's 5 % over its size; '> 100' where "
             "no number of seeds up to 100 does):\n\n"
-            + table(["direction", "P(A > B)", "seeds now", "seeds for 80 %"], power)
+            + table(
+                ["direction", "in the family", "P(A > B)", "seeds now", "seeds for 80 %"],
+                power,
+                "llrrr",
+            )
         )
     shutil.copy(SHOWN / primary / "anytime.png", DOCS / "study_anytime.png")
     text += "\n\n![fixed-target ECDFs and win rates](study_anytime.png)"
