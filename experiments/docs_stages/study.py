@@ -77,22 +77,14 @@ def _family_table(rows: list[dict]) -> str:
     return table(head, body)
 
 
-def _unseen_family(cfg) -> list[dict]:
+def _unseen_family(counts: dict, seeds: dict) -> list[dict]:
     """The confirmatory family on the seeds >= UNSEEN only (the pilots' seeds left out)."""
-    from mjxcpg.search.counts import WALKING, final_counts
-    from mjxcpg.study.compare.config import problem_dir
-    from mjxcpg.study.compare.results import load_rewards
     from mjxcpg.study.stats import confirmatory
 
-    part = cfg.of_problem(cfg.problems[0])
-    seeds: dict = {}
-    rewards, _ = load_rewards(problem_dir(RECORDS, cfg, cfg.problems[0]), part, seeds=seeds)
-    counts = {
-        a: [final_counts(r[: cfg.budget], [WALKING])[WALKING]
-            for r, s in zip(runs, seeds[a], strict=True) if s >= UNSEEN]
-        for a, runs in rewards.items()
-    }  # fmt: skip
-    return confirmatory({a: v for a, v in counts.items() if len(v) >= 2})
+    unseen = {
+        a: [c for c, s in zip(v, seeds[a], strict=True) if s >= UNSEEN] for a, v in counts.items()
+    }
+    return confirmatory({a: v for a, v in unseen.items() if len(v) >= 2})
 
 
 def _power_rows(family: list[dict], counts: dict) -> list[list]:
@@ -140,7 +132,8 @@ def run(fresh: bool) -> None:
     shown = show(RECORDS, out=SHOWN)
     primary = cfg.problems[0]
     main = shown.problems[primary]
-    rewards, _ = load_rewards(problem_dir(RECORDS, cfg, primary), main.cfg)
+    seeds: dict = {}
+    rewards, _ = load_rewards(problem_dir(RECORDS, cfg, primary), main.cfg, seeds=seeds)
     counts = {
         a: [final_counts(r[: cfg.budget], [WALKING])[WALKING] for r in runs_]
         for a, runs_ in rewards.items()
@@ -155,7 +148,7 @@ def run(fresh: bool) -> None:
             if t is not None:
                 claims.append([claim, rung, f"{t['effect']:.2f}", f"{t['p_holm']:.2g}",
                                "holds" if t["p_holm"] < 0.05 else "-"])  # fmt: skip
-    unseen = _unseen_family(cfg)
+    unseen = _unseen_family(counts, seeds)
     power = _power_rows(main.confirmatory, counts)
     cpus = "; ".join(f"{k} ({n} runs)" for k, n in where["cpus"].items())
     text = (

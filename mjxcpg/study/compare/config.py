@@ -97,10 +97,9 @@ class CompareConfig:
             self.space(p)  # an unknown or repeated constant, or one p searches, is refused here
         if self.horizon is None:
             self.horizon = default_walk().horizon
-        for name in ("budget", "seeds", "horizon"):
+        for name in ("budget", "horizon"):
             positive_int(name, getattr(self, name))
-        if self.seeds - 1 > 2**32 - 1:
-            raise UsageError(f"seeds must be at most {2**32}, got {self.seeds}")
+        _check_seeds("seeds", self.seeds)
         check_objective(self.objective)
         backend(self.backend)
         if self.model is not None:
@@ -160,8 +159,6 @@ class CompareConfig:
 
     def _check_allocation(self) -> None:
         """`algos_on` and `seeds_on` name problems compared, their algorithms and whole numbers."""
-        from mjxcpg.validate import positive_int
-
         for key in ("algos_on", "seeds_on"):
             value = getattr(self, key)
             if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
@@ -186,9 +183,7 @@ class CompareConfig:
             if bad:
                 raise UsageError(f"seeds_on.{problem} names algorithms not compared there: {bad}")
             for algo, n in table.items():
-                positive_int(f"seeds_on.{problem}.{algo}", n)
-                if n - 1 > 2**32 - 1:
-                    raise UsageError(f"seeds_on.{problem}.{algo} must be at most {2**32}, got {n}")
+                _check_seeds(f"seeds_on.{problem}.{algo}", n)
 
     def seeds_of(self, algo: str, problem: str | None = None) -> int:
         """How many seeds `algo` runs on `problem` (default: the first): `seeds_on`, else
@@ -299,6 +294,15 @@ class CompareConfig:
     def to_dict(self) -> dict:
         """The settings as plain JSON types, as config.json holds them."""
         return json.loads(json.dumps(asdict(self)))
+
+
+def _check_seeds(name: str, n) -> None:
+    """A number of seeds: a whole number >= 1 whose seeds 0 .. n-1 fit a uint32."""
+    from mjxcpg.validate import positive_int
+
+    positive_int(name, n)
+    if n - 1 > 2**32 - 1:
+        raise UsageError(f"{name} must be at most {2**32}, got {n}")
 
 
 def _names(value, what: str, kind: str) -> tuple[str, ...]:

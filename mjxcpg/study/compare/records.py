@@ -41,7 +41,7 @@ __all__ = ["RECORD_FILE", "RECORD_FORMAT", "compact", "make_record", "read_recor
 
 RECORD_FILE = "record.npz"
 RECORD_FORMAT = "mjxcpg-record/1"
-_META_KEYS = ("algorithm", "seed", "problem", "backend", "budget", "version", "machine", "model")
+_META_KEYS = ("algorithm", "seed", "backend", "budget", "version", "machine", "model")
 
 
 def make_record(history, budget: int, path: Path) -> bytes:
@@ -63,12 +63,11 @@ def make_record(history, budget: int, path: Path) -> bytes:
         RunError: the run holds fewer than `budget` evaluations.
     """
     from mjxcpg.search.context import run_problem
+    from mjxcpg.study import transfer
     from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
 
     if history.n < budget:
         raise RunError(f"{path} holds {history.n} of {budget} evaluations: not finished")
-    from mjxcpg.study import transfer
-
     arrays = {"outcomes": run_outcomes(history)[:budget]}
     # the distinct walking gaits (best first, at most transfer.MAX_SETS) with their exact
     # parameters, so that the leaders' walks can be walked again without the run
@@ -162,7 +161,7 @@ def read_record(path: Path, algo: str, seed: int, walking: str | None = None):
     return rec, extras, text
 
 
-def compact(src: Path, out: Path, say=None) -> dict:
+def compact(src: Path, out: Path) -> dict:
     """Write the records of a comparison's finished runs, in its layout, into `out`.
 
     Args:
@@ -170,7 +169,6 @@ def compact(src: Path, out: Path, say=None) -> dict:
         out: the records directory: new, or one holding records of the same comparison (its
             config.json the same); a record already there is kept, and must hold the same
             outcomes as the run (made again where the run's transfer check came after it).
-        say: a callable given a line per record written (None: quiet).
 
     Returns:
         {"written": n, "kept": n, "unfinished": n, "bytes": total size of the records written}.
@@ -180,7 +178,7 @@ def compact(src: Path, out: Path, say=None) -> dict:
             disagrees with its run.
         HistoryError: a damaged run.
     """
-    from mjxcpg.search.history import History
+    from mjxcpg.search.history import META_FILE, History
     from mjxcpg.study import transfer
     from mjxcpg.study.compare.config import check_same_config
     from mjxcpg.study.compare.outcomes import run_outcomes
@@ -201,7 +199,7 @@ def compact(src: Path, out: Path, say=None) -> dict:
         write_text(dest / CONFIG_FILE, json.dumps(part.to_dict(), indent=2))
         for algo, seed in all_runs(part):
             run = run_dir(where, algo, seed)
-            if not (run / "meta.json").exists():
+            if not (run / META_FILE).exists():
                 continue
             h = History.load(run)
             if h.n < part.budget:
@@ -220,6 +218,4 @@ def compact(src: Path, out: Path, say=None) -> dict:
             atomic_write(target / RECORD_FILE, lambda f, data=data: f.write(data))
             tally["written"] += 1
             tally["bytes"] += len(data)
-            if say is not None:
-                say(f"{target / RECORD_FILE}: {len(data) / 1024:.1f} KiB")
     return tally

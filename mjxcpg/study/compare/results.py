@@ -13,6 +13,7 @@ import numpy as np
 
 from mjxcpg.errors import HistoryError, RunError
 from mjxcpg.search.counts import WALKING, final_counts
+from mjxcpg.search.history import META_FILE
 from mjxcpg.study.compare.config import CompareConfig, all_lines, all_runs, run_dir
 from mjxcpg.study.compare.outcomes import run_extras, run_outcomes
 from mjxcpg.study.compare.records import RECORD_FILE, read_record
@@ -102,7 +103,7 @@ def load_rewards(
         for d in dirs:
             path = run_dir(d, algo, seed)
             try:
-                if (path / "meta.json").exists():
+                if (path / META_FILE).exists():
                     h = _load_run(path, algo, seed)
                     found.append(
                         (path, run_outcomes(h, walking), _extras_of(h, cfg, path, walking))

@@ -57,9 +57,9 @@ def check_compare(
     from mjxcpg.validate import new_dir
 
     shard = shard or Shard()
-    shard.check(cfg)
     if cfg.suite:
         return _check_suite(cfg, Path(out), resume, shard)
+    shard.check(cfg)
     dim = cfg.space().dim
     algs = {}
     for name in cfg.algos:
@@ -111,7 +111,7 @@ def _on(shard: Shard, cfg: CompareConfig, problem: str) -> Shard | None:
     None where it names none of them (the shard makes no run there)."""
     if not shard.only:
         return shard
-    there = tuple(a for a in shard.only if a in cfg.of_problem(problem).algos)
+    there = tuple(a for a in shard.only if a in cfg.algos_on.get(problem, cfg.algos))
     return Shard(shard.k, shard.n, there) if there else None
 
 
